@@ -1,0 +1,73 @@
+"""stlreward: Signal Temporal Logic specifications as rewards for reinforcement learning.
+
+Example:
+    >>> import numpy as np, stlreward as sr
+    >>> x, y = sr.signals("x y")
+    >>> phi = sr.G((x < 0.5) & sr.F(y > 0.1, interval=(0, 10)))
+    >>> phi == sr.parse("always((x < 0.5) and eventually[0:10](y > 0.1))")
+    True
+    >>> rho = sr.robustness(phi, {"x": np.zeros(20), "y": np.ones(20)})
+    >>> rho.shape, float(rho[0])
+    ((20,), 0.5)
+
+Importing this package imports NumPy only; Gymnasium and torch come with
+:mod:`stlreward.envs` and the learner integrations.
+"""
+
+from stlreward import errors
+from stlreward.errors import STLError
+from stlreward.logic import (
+    F,
+    Formula,
+    G,
+    Interval,
+    Signal,
+    U,
+    always,
+    eventually,
+    norm,
+    parse,
+    signal,
+    signals,
+    until,
+)
+from stlreward.shaping import BHNR
+from stlreward.semantics import (
+    CLASSICAL,
+    FILTERING,
+    Algebra,
+    Filtering,
+    Plan,
+    Smooth,
+    compile_formula,
+    robustness,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CLASSICAL",
+    "FILTERING",
+    "Algebra",
+    "BHNR",
+    "F",
+    "Filtering",
+    "Formula",
+    "G",
+    "Interval",
+    "Plan",
+    "STLError",
+    "Signal",
+    "Smooth",
+    "U",
+    "always",
+    "compile_formula",
+    "errors",
+    "eventually",
+    "norm",
+    "parse",
+    "robustness",
+    "signal",
+    "signals",
+    "until",
+]

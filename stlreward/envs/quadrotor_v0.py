@@ -1,0 +1,579 @@
+"""Quadrotor position control (the paper's Sec. V-B): ``stlreward/Quadrotor-v0``.
+
+Two front ends share one batched simulator (:class:`_QuadrotorBatch`, physics in
+:mod:`stlreward.envs._dynamics`): :class:`QuadrotorEnv`, a ``gymnasium.Env``, is the N = 1 case,
+and :class:`QuadrotorVectorEnv`, a ``gymnasium.vector.VectorEnv``, steps N quadrotors with one
+set of NumPy calls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from stlreward.envs._dynamics import (
+    BODY_RATE,
+    CRAZYFLIE_2,
+    POSITION,
+    QUATERNION,
+    ROTOR_SPEED,
+    STATE_DIM,
+    VELOCITY,
+    QuadrotorParams,
+    apply_ground_contact,
+    quaternion_to_euler,
+    rk4_step,
+)
+
+__all__ = ["QuadrotorEnv", "QuadrotorVectorEnv", "DT", "OBS_DIM", "DEFAULT_MAX_EPISODE_STEPS"]
+
+DT = 0.005
+"""Control period [s]: 200 Hz, one RK4 step per control step."""
+OBS_DIM = 16
+DEFAULT_MAX_EPISODE_STEPS = 1000
+"""Default time limit: 1000 steps = 5 s, the horizon of the paper's spec (7)."""
+
+DEFAULT_GOAL_LOW = (-1.0, -1.0, 0.5)
+DEFAULT_GOAL_HIGH = (1.0, 1.0, 1.5)
+_START_POSITION_LOW = (-0.1, -0.1, 0.9)
+_START_POSITION_HIGH = (0.1, 0.1, 1.1)
+_START_SPREAD = 0.1
+"""Half-width of the uniform start ranges of roll, pitch, yaw [rad], of each velocity
+component [m/s] and of each body rate [rad/s]."""
+
+# The coefficients of the vanilla reward (6) of the paper (Hwangbo et al. 2017).
+_W_POSITION = 4e-3
+_W_ATTITUDE = 2e-4
+_W_BODY_RATE = 3e-4
+_W_VELOCITY = 5e-4
+
+
+def _euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    """Quaternion (w, x, y, z) of intrinsic z-y'-x'' angles, the inverse of quaternion_to_euler."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def _box(values: Sequence[float], name: str) -> NDArray[np.float64]:
+    array = np.asarray(values, dtype=np.float64)
+    if array.shape != (3,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {values!r}")
+    return array
+
+
+def _single_spaces(
+    goal_low: NDArray[np.float64], goal_high: NDArray[np.float64]
+) -> tuple[spaces.Box, spaces.Box]:
+    inf = np.inf
+    low = np.array(
+        [-inf] * 3 + [-np.pi, -np.pi / 2, -np.pi] + [-inf] * 6 + list(goal_low) + [0.0],
+        dtype=np.float32,
+    )
+    high = np.array(
+        [inf] * 3 + [np.pi, np.pi / 2, np.pi] + [inf] * 6 + list(goal_high) + [1.0],
+        dtype=np.float32,
+    )
+    observation_space = spaces.Box(low, high, dtype=np.float32)
+    action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+    return observation_space, action_space
+
+
+class _QuadrotorBatch:
+    """N quadrotors with their goals: reset sampling, stepping, observations and rewards.
+
+    Both env classes drive this one object, so that the single env is exactly the N = 1 case.
+    Arrays are stored row-per-component (see :mod:`stlreward.envs._dynamics`).
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        params: QuadrotorParams,
+        terminate_on_collision: bool,
+        goal_low: NDArray[np.float64],
+        goal_high: NDArray[np.float64],
+    ) -> None:
+        self.num_envs = num_envs
+        self.params = params
+        self.terminate_on_collision = terminate_on_collision
+        self.goal_low = goal_low
+        self.goal_high = goal_high
+        self.state = np.zeros((STATE_DIM, num_envs))
+        self.goal = np.zeros((3, num_envs))
+        self.euler = np.zeros((3, num_envs))
+        self.collision = np.zeros(num_envs, dtype=np.bool_)
+        self.is_reset = np.zeros(num_envs, dtype=np.bool_)
+
+    def reset_one(self, index: int, rng: np.random.Generator) -> None:
+        """Draw a start state and a goal for quadrotor ``index`` from ``rng``.
+
+        The draws are made one quadrotor at a time, in a fixed order, so that a sub-env of the
+        vector env seeded like a single env draws the same numbers.
+        """
+        position = rng.uniform(_START_POSITION_LOW, _START_POSITION_HIGH)
+        roll, pitch, yaw = rng.uniform(-_START_SPREAD, _START_SPREAD, size=3)
+        velocity = rng.uniform(-_START_SPREAD, _START_SPREAD, size=3)
+        body_rate = rng.uniform(-_START_SPREAD, _START_SPREAD, size=3)
+        goal = rng.uniform(self.goal_low, self.goal_high)
+        column = self.state[:, index]
+        column[POSITION] = position
+        column[VELOCITY] = velocity
+        column[QUATERNION] = _euler_to_quaternion(roll, pitch, yaw)
+        column[BODY_RATE] = body_rate
+        # Start with the rotors at hover speed: a hand launch, not a cold start on the ground.
+        column[ROTOR_SPEED] = self.params.hover_rotor_speed
+        self.goal[:, index] = goal
+        self.euler[:, index] = quaternion_to_euler(self.state[QUATERNION, index : index + 1])[:, 0]
+        self.collision[index] = False
+        self.is_reset[index] = True
+
+    def step(self, action: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Apply ``action`` (shape ``(N, 4)``) for one control period.
+
+        Returns:
+            The reward (6) and the termination flag of every quadrotor, shapes ``(N,)``.
+        """
+        # shape: [4, N]; out-of-range actions are clipped, as the motor driver saturates.
+        command = (np.clip(action.T, -1.0, 1.0) + 1.0) * (0.5 * self.params.max_rotor_speed)
+        self.state = rk4_step(self.state, command, DT, self.params)
+        self.collision = apply_ground_contact(self.state)
+        self.euler = quaternion_to_euler(self.state[QUATERNION])
+        reward = -(
+            _W_POSITION * self.distance_to_goal()
+            + _W_ATTITUDE * _norm(self.euler)
+            + _W_BODY_RATE * _norm(self.state[BODY_RATE])
+            + _W_VELOCITY * _norm(self.state[VELOCITY])
+        )
+        terminated = self.collision & self.terminate_on_collision
+        return reward, terminated
+
+    def distance_to_goal(self) -> NDArray[np.float64]:
+        """Euclidean distance from each quadrotor to its goal, shape ``(N,)`` [m]."""
+        return _norm(self.state[POSITION] - self.goal)
+
+    def observations(self) -> NDArray[np.float32]:
+        """The 16 observation values of every quadrotor, shape ``(N, 16)``."""
+        obs = np.empty((self.num_envs, OBS_DIM), dtype=np.float32)
+        obs[:, 0:3] = self.state[POSITION].T
+        obs[:, 3:6] = self.euler.T
+        obs[:, 6:9] = self.state[VELOCITY].T
+        obs[:, 9:12] = self.state[BODY_RATE].T
+        obs[:, 12:15] = self.goal.T
+        obs[:, 15] = self.collision
+        return obs
+
+    def info(self) -> dict[str, NDArray[Any]]:
+        """Diagnostics of every quadrotor, each with a leading axis of length N."""
+        return {
+            "distance_to_goal": self.distance_to_goal(),
+            "rotor_speed": self.state[ROTOR_SPEED].T.copy(),
+        }
+
+    def check_reset(self) -> None:
+        if not self.is_reset.all():
+            raise ResetNeeded("Cannot call step() before reset(): the quadrotor has no state yet.")
+
+
+def _norm(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean norm over the first axis; written out so that it does not depend on N."""
+    result: NDArray[np.float64] = np.sqrt(np.sum(rows * rows, axis=0))
+    return result
+
+
+class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """Fly a Crazyflie 2.x quadrotor to a random goal by commanding its four rotor speeds.
+
+    A vector version exists, :class:`QuadrotorVectorEnv`, which steps N of these with the same
+    dynamics code (this class is its N = 1 case).
+
+    ## Description
+
+    The quadrotor position-control task of Sec. V-B of the paper (after Hwangbo et al. 2017,
+    "Control of a quadrotor with reinforcement learning"): the policy sends commands straight
+    to the four motors, 200 times a second, and must bring the vehicle to a goal point drawn at
+    random each episode. The simulator is a rigid body with quaternion attitude, rotor thrust
+    and rotor drag torque proportional to rotor speed squared, a first-order motor lag,
+    gravity and a ground plane at z = 0; it is integrated with one RK4 step per 5 ms control
+    step (see ``stlreward.envs._dynamics`` and ``docs/envs/quadrotor.md``).
+
+    ## Action Space
+
+    ``Box(-1, 1, (4,), float32)``: one command per motor, M1 front right, M2 back right, M3
+    back left, M4 front left (Crazyflie firmware order; M1 and M3 spin counter-clockwise seen
+    from above). Command a maps linearly to the commanded rotor speed
+    ``(a + 1) / 2 * 2618 rad/s``; values outside [-1, 1] are clipped. Hover is at
+    a = 0.345 (1760 rad/s).
+
+    ## Observation Space
+
+    ``Box(16,) float32`` (world frame z up, body frame x forward / y left / z up):
+
+    | index | observation                                | unit  |
+    |-------|--------------------------------------------|-------|
+    | 0-2   | position x, y, z                           | m     |
+    | 3-5   | roll, pitch, yaw (intrinsic z-y'-x'')      | rad   |
+    | 6-8   | linear velocity, world frame               | m/s   |
+    | 9-11  | angular velocity, body frame (p, q, r)     | rad/s |
+    | 12-14 | goal position                              | m     |
+    | 15    | collision: 1.0 while touching the ground   | -     |
+
+    ## Rewards
+
+    The paper's vanilla reward (6): ``r = -(4e-3 |x - g| + 2e-4 |theta| + 3e-4 |omega| +
+    5e-4 |v|)``, with theta the Euler angles, omega the body rates and v the linear velocity.
+    It is never positive; about -0.006 per step at 1 m from the goal.
+
+    ## Starting State
+
+    Position uniform in [-0.1, 0.1] x [-0.1, 0.1] x [0.9, 1.1] m; roll, pitch and yaw each
+    uniform in [-0.1, 0.1] rad; each velocity component and body rate uniform in [-0.1, 0.1]
+    (m/s, rad/s); rotors spinning at hover speed. The goal is uniform in the box
+    ``goal_low`` .. ``goal_high``, by default [-1, 1] x [-1, 1] x [0.5, 1.5] m.
+
+    ## Episode End
+
+    * Truncation: after 1000 steps (5 s) under ``gymnasium.make``, set by
+      ``max_episode_steps`` at registration.
+    * Termination: on ground contact if ``terminate_on_collision=True``. The default is
+      ``False``: the rewards are negative, so an episode that ends on a crash makes crashing
+      the cheapest way out (design.md, "Termination and evaluation"). Without termination a
+      crashed quadrotor lies on the ground, keeps collecting the distance penalty until the
+      time limit, and may take off again.
+
+    ## Arguments
+
+    * ``terminate_on_collision``: end the episode when the quadrotor touches the ground.
+    * ``goal_low``, ``goal_high``: corners of the goal sampling box [m].
+    * ``params``: the airframe, :data:`stlreward.envs.CRAZYFLIE_2` by default.
+
+    ``info`` holds ``distance_to_goal`` [m] and ``rotor_speed`` (4 actual rotor speeds, rad/s).
+
+    ## Version History
+
+    * v0: initial version.
+
+    Args:
+        terminate_on_collision: end the episode on ground contact.
+        goal_low: lower corner of the goal box (x, y, z) [m].
+        goal_high: upper corner of the goal box [m].
+        params: physical parameters.
+        render_mode: only ``None`` is supported.
+
+    Raises:
+        ValueError: for a render mode other than ``None`` or a malformed goal box.
+
+    Example:
+        >>> import gymnasium
+        >>> import stlreward.envs
+        >>> env = gymnasium.make("stlreward/Quadrotor-v0")
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape, obs.dtype.name
+        ((16,), 'float32')
+        >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        >>> reward < 0.0, round(float(info["distance_to_goal"]), 3) > 0.0
+        (True, True)
+
+    Change logs:
+        v0.1.0 - Initially added.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "render_fps": round(1.0 / DT)}
+
+    def __init__(
+        self,
+        terminate_on_collision: bool = False,
+        goal_low: Sequence[float] = DEFAULT_GOAL_LOW,
+        goal_high: Sequence[float] = DEFAULT_GOAL_HIGH,
+        params: QuadrotorParams = CRAZYFLIE_2,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError(f"QuadrotorEnv does not render; render_mode must be None, got {render_mode!r}")
+        low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
+        if np.any(low > high):
+            raise ValueError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+        self.render_mode = render_mode
+        self.observation_space, self.action_space = _single_spaces(low, high)
+        self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high)
+
+    @property
+    def params(self) -> QuadrotorParams:
+        """The airframe's physical parameters."""
+        return self._batch.params
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """A copy of the full simulator state, shape ``(17,)``: position, velocity, quaternion
+        (w, x, y, z), body rates, rotor speeds (layout in ``stlreward.envs._dynamics``)."""
+        return self._batch.state[:, 0].copy()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode: a new start state and goal drawn from ``self.np_random``."""
+        super().reset(seed=seed)
+        self._batch.reset_one(0, self.np_random)
+        return self._batch.observations()[0], self._info()
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Apply one motor command for 5 ms."""
+        self._batch.check_reset()
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (4,):
+            raise ValueError(f"action must have shape (4,), got shape {action.shape}")
+        reward, terminated = self._batch.step(action[None, :])
+        obs = self._batch.observations()[0]
+        return obs, float(reward[0]), bool(terminated[0]), False, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        info = self._batch.info()
+        return {
+            "distance_to_goal": float(info["distance_to_goal"][0]),
+            "rotor_speed": info["rotor_speed"][0],
+        }
+
+
+class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+    """N quadrotors of :class:`QuadrotorEnv` stepped together by one batched simulator.
+
+    Sub-env i behaves exactly like ``gymnasium.make("stlreward/Quadrotor-v0")`` reset with seed
+    ``seed + i`` inside a ``SyncVectorEnv``: each sub-env draws its starts and goals from its own
+    generator, and the time limit and autoreset are handled here the way ``TimeLimit`` and
+    ``SyncVectorEnv`` handle them. Build it with
+    ``gymnasium.make_vec("stlreward/Quadrotor-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+    or directly.
+
+    Autoreset: ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP``, chosen by
+    ``autoreset_mode`` and declared in ``self.metadata["autoreset_mode"]``. With ``NEXT_STEP``,
+    the step after a sub-env ends resets it, ignores its action and returns reward 0. With
+    ``SAME_STEP``, a sub-env that ends is reset within the same step; its last observation is in
+    ``info["final_obs"]`` and its last info in ``info["final_info"]`` (masked by
+    ``info["_final_obs"]``). ``DISABLED`` and ``options["reset_mask"]`` are not supported.
+
+    Infos follow Gymnasium's vector convention: ``info["distance_to_goal"]`` has shape ``(N,)``
+    and ``info["_distance_to_goal"]`` is its mask; likewise ``rotor_speed`` with shape ``(N, 4)``.
+
+    Args:
+        num_envs: number of quadrotors N.
+        max_episode_steps: time limit per episode in steps (1000 = 5 s).
+        terminate_on_collision: end a sub-env's episode on ground contact.
+        goal_low: lower corner of the goal box (x, y, z) [m].
+        goal_high: upper corner of the goal box [m].
+        params: physical parameters.
+        autoreset_mode: ``AutoresetMode.NEXT_STEP`` or ``AutoresetMode.SAME_STEP`` (or their
+            string values).
+        render_mode: only ``None`` is supported.
+
+    Raises:
+        ValueError: for a non-positive ``num_envs`` or ``max_episode_steps``, an unsupported
+            autoreset or render mode, or a malformed goal box.
+
+    Example:
+        >>> import gymnasium
+        >>> import numpy as np
+        >>> import stlreward.envs
+        >>> envs = gymnasium.make_vec("stlreward/Quadrotor-v0", num_envs=8,
+        ...                           vectorization_mode="vector_entry_point")
+        >>> obs, info = envs.reset(seed=0)
+        >>> obs.shape
+        (8, 16)
+        >>> obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample())
+        >>> rewards.shape, bool(np.all(rewards < 0))
+        ((8,), True)
+
+    Change logs:
+        v0.1.0 - Initially added.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+        terminate_on_collision: bool = False,
+        goal_low: Sequence[float] = DEFAULT_GOAL_LOW,
+        goal_high: Sequence[float] = DEFAULT_GOAL_HIGH,
+        params: QuadrotorParams = CRAZYFLIE_2,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int)
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
+            )
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError as e:
+            raise ValueError(
+                f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}"
+            ) from e
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+        if render_mode is not None:
+            raise ValueError(
+                f"QuadrotorVectorEnv does not render; render_mode must be None, got {render_mode!r}"
+            )
+        low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
+        if np.any(low > high):
+            raise ValueError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+
+        self.num_envs = num_envs
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.single_observation_space, self.single_action_space = _single_spaces(low, high)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+
+        self._batch = _QuadrotorBatch(num_envs, params, terminate_on_collision, low, high)
+        self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        self._seeds: list[int | None] = [None] * num_envs
+        self._elapsed = np.zeros(num_envs, dtype=np.int64)
+        self._autoreset = np.zeros(num_envs, dtype=np.bool_)
+
+    @property
+    def params(self) -> QuadrotorParams:
+        """The airframe's physical parameters."""
+        return self._batch.params
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """A copy of the full simulator state, shape ``(N, 17)`` (layout as in
+        :attr:`QuadrotorEnv.state`)."""
+        return self._batch.state.T.copy()
+
+    @property
+    def np_random_seed(self) -> tuple[int | None, ...]:
+        """The seed of each sub-env's generator, as ``SyncVectorEnv.np_random_seed`` gives."""
+        return tuple(self._seeds)
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every sub-env.
+
+        Args:
+            seed: ``None`` (keep each sub-env's generator, or seed it randomly the first time),
+                an int ``s`` (sub-env i gets ``s + i``) or one seed per sub-env.
+            options: unused.
+
+        Raises:
+            ValueError: if a list of seeds does not have one entry per sub-env.
+        """
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(
+                    f"seed must have one entry per sub-env ({self.num_envs}), got {len(seeds)}"
+                )
+        for i, single_seed in enumerate(seeds):
+            # As gymnasium.Env.reset: a seed (or a first reset) makes a new generator.
+            if single_seed is not None or self._rngs[i] is None:
+                self._rngs[i], self._seeds[i] = seeding.np_random(single_seed)
+            self._batch.reset_one(i, self._rng(i))
+        self._elapsed[:] = 0
+        self._autoreset[:] = False
+        return self._batch.observations(), self._info()
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """Apply one motor command per sub-env for 5 ms, autoresetting finished sub-envs."""
+        self._batch.check_reset()
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, 4):
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, 4), got shape {actions.shape}"
+            )
+        rewards, terminated = self._batch.step(actions)
+        self._elapsed += 1
+        truncated = self._elapsed >= self.max_episode_steps
+
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            # Sub-envs that ended last step were stepped above along with the rest (cheaper than
+            # masking the batch); their step is discarded here and replaced by a reset.
+            for i in np.flatnonzero(self._autoreset):
+                self._batch.reset_one(i, self._rng(i))
+                self._elapsed[i] = 0
+            rewards[self._autoreset] = 0.0
+            terminated[self._autoreset] = False
+            truncated[self._autoreset] = False
+            obs = self._batch.observations()
+            info = self._info()
+            self._autoreset = terminated | truncated
+        else:
+            done = terminated | truncated
+            obs = self._batch.observations()
+            info = self._info()
+            if done.any():
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(done):
+                    final_obs[i] = obs[i]
+                final_info = {**info}
+                for key in list(info):
+                    if not key.startswith("_"):
+                        final_info[f"_{key}"] = done.copy()
+                for i in np.flatnonzero(done):
+                    self._batch.reset_one(i, self._rng(i))
+                    self._elapsed[i] = 0
+                obs = self._batch.observations()
+                info = self._info()
+                info.update(
+                    final_obs=final_obs,
+                    _final_obs=done.copy(),
+                    final_info=final_info,
+                    _final_info=done.copy(),
+                )
+        return obs, rewards, terminated, truncated, info
+
+    def _rng(self, index: int) -> np.random.Generator:
+        rng = self._rngs[index]
+        if rng is None:
+            raise ResetNeeded("Cannot autoreset a sub-env that was never reset.")
+        return rng
+
+    def _info(self) -> dict[str, Any]:
+        info: dict[str, Any] = self._batch.info()
+        for key in list(info):
+            info[f"_{key}"] = np.ones(self.num_envs, dtype=np.bool_)
+        return info

@@ -1,0 +1,117 @@
+"""Check and convert the signals given for evaluation, once per call, with precise errors."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from stlreward.errors import MissingSignalError, SignalShapeError, SignalValueError
+
+__all__ = ["prepare_signals"]
+
+
+def prepare_signals(
+    signals: Mapping[str, ArrayLike], names: tuple[str, ...], vectors: frozenset[str]
+) -> list[Any]:
+    """``[shape, *arrays]``: the common ``(*batch, T)`` shape and each named signal as float64.
+
+    Raises:
+        MissingSignalError: a name is not in ``signals``.
+        SignalShapeError: shapes disagree, or a vector/scalar signal has the wrong rank.
+        SignalValueError: a signal is not numeric or holds NaN or infinity (the message names
+            the signal and the step).
+    """
+    if not hasattr(signals, "keys") or not hasattr(signals, "__getitem__"):
+        raise SignalValueError(
+            f"signals must be a mapping of names to arrays, received {type(signals).__name__}"
+        )
+    missing = [name for name in names if name not in signals]
+    if missing:
+        given = ", ".join(repr(key) for key in signals.keys()) or "none"
+        raise MissingSignalError(
+            f"the formula uses signal {missing[0]!r}, which was not given (given: {given})"
+        )
+    registers: list[Any] = [None]
+    shape: tuple[int, ...] | None = None
+    for name in names:
+        array = _as_float_array(name, signals[name])
+        vector = name in vectors
+        base = _base_shape(name, array, vector)
+        if shape is None:
+            shape = base
+        elif base != shape:
+            raise SignalShapeError(_shape_mismatch(signals, names, vectors))
+        _check_finite(name, array, vector)
+        registers.append(array)
+    registers[0] = shape if shape is not None else _shape_without_signals(signals)
+    return registers
+
+
+def _shape_without_signals(signals: Mapping[str, ArrayLike]) -> tuple[int, ...]:
+    """A formula over constants only (``1 < 2``) takes its trace shape from any signal given."""
+    for name in signals.keys():
+        return _base_shape(str(name), _as_float_array(str(name), signals[name]), vector=False)
+    raise SignalShapeError(
+        "the formula reads no signal, so its trace length is unknown: give at least one signal"
+    )
+
+
+def _as_float_array(name: str, value: ArrayLike) -> np.ndarray[Any, np.dtype[np.float64]]:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise SignalValueError(f"signal {name!r} is not numeric: {error}") from None
+
+
+def _base_shape(name: str, array: np.ndarray[Any, Any], vector: bool) -> tuple[int, ...]:
+    if vector:
+        if array.ndim < 2:
+            raise SignalShapeError(
+                f"signal {name!r} is used as a vector (norm() or [i]) and needs shape (T, k) or "
+                f"(*batch, T, k); received shape {array.shape}"
+            )
+        base = array.shape[:-1]
+    else:
+        if array.ndim < 1:
+            raise SignalShapeError(
+                f"signal {name!r} needs shape (T,) or (*batch, T); received a scalar"
+            )
+        base = array.shape
+    if base[-1] == 0:
+        raise SignalShapeError(f"signal {name!r} has no samples (shape {array.shape})")
+    return tuple(base)
+
+
+def _check_finite(name: str, array: np.ndarray[Any, Any], vector: bool) -> None:
+    # One reduction is enough: a sum is finite only if every term is (barring overflow, which
+    # the exact check below then clears).
+    if math.isfinite(np.add.reduce(array, axis=None)):
+        return
+    bad = ~np.isfinite(array)
+    if not bad.any():
+        return
+    where = tuple(int(i) for i in np.argwhere(bad)[0])
+    value = array[where]
+    time_axis = len(where) - (2 if vector else 1)
+    detail = f"at step {where[time_axis]}"
+    if time_axis > 0:
+        detail += f" of batch item {where[:time_axis]}"
+    if vector:
+        detail += f", component {where[-1]}"
+    raise SignalValueError(f"signal {name!r} has {value} {detail}")
+
+
+def _shape_mismatch(
+    signals: Mapping[str, ArrayLike], names: tuple[str, ...], vectors: frozenset[str]
+) -> str:
+    shapes = ", ".join(
+        f"{name}: {np.shape(signals[name])}{' (vector)' if name in vectors else ''}"
+        for name in names
+    )
+    return (
+        "signals must share one shape (*batch, T) (vectors: (*batch, T, k)); received " + shapes
+    )

@@ -1,0 +1,426 @@
+"""Evaluate formulas: compile once into a plan, then run the plan on signals.
+
+:func:`compile_formula` turns a formula, an algebra and a sampling period into a :class:`Plan`:
+a flat list of steps in dependency order, each a small closure over NumPy kernels. Identical
+sub-formulas are computed once. Running a plan costs one Python call per AST node and
+validates the signals once, which keeps evaluation on a short partial signal cheap.
+
+Example:
+    >>> import numpy as np, stlreward as sr
+    >>> plan = sr.compile_formula("(x < 0.5) and eventually[0:2](y > 0.1)")
+    >>> plan.signals
+    ('x', 'y')
+    >>> rho = plan({"x": np.array([0.1, 0.2, 0.3]), "y": np.array([0.0, 0.5, 0.0])})
+    >>> [round(float(v), 2) for v in rho]
+    [0.4, 0.3, -0.1]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stlreward.errors import FormulaError, IntervalError, SignalShapeError, SignalValueError
+from stlreward.logic import (
+    Always,
+    And,
+    BinOp,
+    Component,
+    Constant,
+    Eventually,
+    Expr,
+    Formula,
+    Function,
+    Implies,
+    Interval,
+    Neg,
+    Not,
+    Or,
+    Predicate,
+    Signal,
+    Truth,
+    Until,
+    parse,
+)
+from stlreward.semantics._inputs import prepare_signals
+from stlreward.semantics.algebra import Algebra, resolve_semantics
+
+__all__ = ["Plan", "compile_formula", "robustness"]
+
+Array = NDArray[np.float64]
+Registers = list[Any]  # [shape, *signal arrays, *intermediate results]
+Step = Callable[[Registers], Any]
+
+_STRICT = {"<": True, ">": True, "<=": False, ">=": False, "==": False}
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A formula compiled for one algebra and sampling period; call it on signals.
+
+    Attributes:
+        formula: the compiled formula.
+        algebra: the semantics it computes.
+        dt: the sampling period that turned intervals into steps.
+        signals: the signal names the formula reads, in order of first use.
+        vectors: the names of the signals used as vectors (through ``norm`` or ``v[i]``).
+        horizon: steps ahead of t the formula reads (None if unbounded).
+    """
+
+    formula: Formula
+    algebra: Algebra
+    dt: float
+    signals: tuple[str, ...]
+    vectors: frozenset[str]
+    horizon: int | None
+    _steps: tuple[Step, ...]
+
+    def __call__(self, signals: Mapping[str, ArrayLike]) -> Array:
+        """Robustness at every step.
+
+        Args:
+            signals: each name in :attr:`signals` mapped to an array of shape ``(*batch, T)``
+                (``(*batch, T, k)`` for a vector signal). Other entries are ignored.
+
+        Returns:
+            Array of shape ``(*batch, T)``: the value of the formula at each step t, computed on
+            the samples from t to the end of the trace.
+
+        Raises:
+            MissingSignalError, SignalShapeError, SignalValueError: the signals do not fit.
+        """
+        registers: Registers = prepare_signals(signals, self.signals, self.vectors)
+        for step in self._steps:
+            registers.append(step(registers))
+        result: Array = registers[-1]
+        return result
+
+
+def robustness(
+    formula: Formula | str,
+    signals: Mapping[str, ArrayLike],
+    semantics: str | Algebra = "classical",
+    dt: float = 1.0,
+) -> Array:
+    """Quantitative semantics of ``formula`` at every step of the signals.
+
+    Args:
+        formula: a :class:`~stlreward.logic.Formula` or its text.
+        signals: signal name to samples, shape ``(*batch, T)`` or ``(*batch, T, k)`` for vectors.
+        semantics: ``"classical"``, ``"filtering"``, ``"smooth"`` or an :class:`Algebra`.
+        dt: sampling period; an interval ``[a, b]`` covers steps ``a/dt … b/dt``.
+
+    Returns:
+        Array of shape ``(*batch, T)``.
+
+    Example:
+        >>> import numpy as np, stlreward as sr
+        >>> t = np.arange(0, 2.001, 0.125)
+        >>> float(sr.robustness("always(x >= -1)", {"x": np.sin(2 * np.pi * t)}, dt=0.125)[0])
+        0.0
+    """
+    return compile_formula(formula, semantics, dt)(signals)
+
+
+def compile_formula(
+    formula: Formula | str, semantics: str | Algebra = "classical", dt: float = 1.0
+) -> Plan:
+    """Compile ``formula`` into a reusable :class:`Plan` (cached on its arguments).
+
+    Raises:
+        STLSyntaxError: the text does not parse.
+        FormulaError: e.g. a vector expression in a predicate.
+        IntervalError: an interval bound is not a whole number of sampling periods.
+        SemanticsError: unknown semantics.
+    """
+    return _compile_cached(formula, semantics, dt)
+
+
+@lru_cache(maxsize=256)
+def _compile_cached(formula: Formula | str, semantics: str | Algebra, dt: float) -> Plan:
+    if isinstance(formula, str):
+        formula = parse(formula)
+    elif not isinstance(formula, Formula):
+        raise FormulaError(
+            f"expected a formula or its text, received {type(formula).__name__}"
+        )
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not (
+        math.isfinite(dt) and dt > 0
+    ):
+        raise FormulaError(f"dt must be a positive, finite number, received {dt!r}")
+    algebra = resolve_semantics(semantics)
+    return _Compiler(formula, algebra, float(dt)).plan()
+
+
+def _steps_of(interval: Interval, dt: float, node: Formula) -> tuple[int, int | None]:
+    for bound in (interval.lo, interval.hi):
+        if math.isfinite(bound):
+            steps = bound / dt
+            if abs(steps - round(steps)) > 1e-6:
+                raise IntervalError(
+                    f"interval bound {bound:g} in '{node}' is not a whole number of sampling "
+                    f"periods (dt={dt:g} gives {steps:g} steps)"
+                )
+    return interval.steps(dt)
+
+
+class _Compiler:
+    """Walks the AST once, assigning each distinct node a register and a step."""
+
+    def __init__(self, formula: Formula, algebra: Algebra, dt: float) -> None:
+        self.formula = formula
+        self.algebra = algebra
+        self.dt = dt
+        self.vectors = _vector_signals(formula)
+        self.signals: list[str] = []
+        self.steps: list[Step] = []
+        self.registers: dict[object, int] = {}
+
+    def plan(self) -> Plan:
+        _collect_signals(self.formula, self.signals)
+        for offset, name in enumerate(self.signals, start=1):
+            self.registers[Signal(name)] = offset
+        self.formula_register(self.formula)
+        return Plan(
+            formula=self.formula,
+            algebra=self.algebra,
+            dt=self.dt,
+            signals=tuple(self.signals),
+            vectors=self.vectors,
+            horizon=_horizon(self.formula, self.dt),
+            _steps=tuple(self.steps),
+        )
+
+    def emit(self, node: object, step: Step) -> int:
+        self.steps.append(step)
+        register = len(self.signals) + len(self.steps)
+        self.registers[node] = register
+        return register
+
+    # -- formulas ------------------------------------------------------------------------------
+    def formula_register(self, node: Formula) -> int:
+        if node in self.registers:
+            return self.registers[node]
+        return self.emit(node, self.formula_step(node))
+
+    def formula_step(self, node: Formula) -> Step:
+        alg = self.algebra
+        if isinstance(node, Predicate):
+            return self.predicate_step(node)
+        if isinstance(node, Truth):
+            value = alg.top if node.value else alg.bottom
+            return lambda r: np.full(r[0], value)
+        if isinstance(node, Not):
+            a = self.formula_register(node.arg)
+            return lambda r: alg.negation(r[a])
+        if isinstance(node, And | Or | Implies):
+            a, b = self.formula_register(node.left), self.formula_register(node.right)
+            op = {And: alg.conjunction, Or: alg.disjunction, Implies: alg.implication}[type(node)]
+            return lambda r: op(r[a], r[b])
+        if isinstance(node, Always | Eventually):
+            a = self.formula_register(node.arg)
+            lo, hi = _steps_of(node.interval, self.dt, node)
+            window = alg.always if isinstance(node, Always) else alg.eventually
+            return lambda r: window(r[a], lo, hi)
+        if isinstance(node, Until):
+            a, b = self.formula_register(node.left), self.formula_register(node.right)
+            lo, hi = _steps_of(node.interval, self.dt, node)
+            return lambda r: alg.until(r[a], r[b], lo, hi)
+        raise FormulaError(f"cannot evaluate {type(node).__name__} node {node}")
+
+    def predicate_step(self, node: Predicate) -> Step:
+        for side in (node.left, node.right):
+            if _is_vector(side, self.vectors):
+                raise FormulaError(
+                    f"the predicate '{node}' compares the vector expression '{side}'; "
+                    f"compare a scalar such as norm({side}) or a component ({side})[0]"
+                )
+        left, right = self.expr_register(node.left), self.expr_register(node.right)
+        strict = _STRICT[node.op]
+        predicate = self.algebra.predicate
+        if node.op in (">", ">="):
+            margin: Callable[[Registers], Any] = lambda r: r[left] - r[right]  # noqa: E731
+        elif node.op in ("<", "<="):
+            margin = lambda r: r[right] - r[left]  # noqa: E731
+        else:
+            margin = lambda r: -np.abs(r[left] - r[right])  # noqa: E731
+        if _collect_signals(node, []):
+            return lambda r: predicate(margin(r), strict)
+        # A predicate over constants only: broadcast it to the signals' shape.
+        return lambda r: predicate(np.full(r[0], margin(r), dtype=np.float64), strict)
+
+    # -- expressions ---------------------------------------------------------------------------
+    def expr_register(self, node: Expr) -> int:
+        if node in self.registers:
+            return self.registers[node]
+        return self.emit(node, self.expr_step(node))
+
+    def expr_step(self, node: Expr) -> Step:
+        if isinstance(node, Constant):
+            value = node.value
+            return lambda r: value
+        if isinstance(node, Neg):
+            a = self.expr_register(node.arg)
+            return lambda r: np.negative(r[a])
+        if isinstance(node, BinOp):
+            return self.binop_step(node)
+        if isinstance(node, Function):
+            return self.function_step(node)
+        if isinstance(node, Component):
+            return self.component_step(node)
+        raise FormulaError(f"cannot evaluate {type(node).__name__} node {node}")
+
+    def binop_step(self, node: BinOp) -> Step:
+        a, b = self.expr_register(node.left), self.expr_register(node.right)
+        ufunc = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide,
+                 "pow": np.power}[node.op]  # fmt: skip
+        vector = _is_vector(node, self.vectors)
+        checked = node.op in ("/", "pow")
+
+        def step(r: Registers) -> Any:
+            try:
+                with np.errstate(all="ignore"):
+                    out = ufunc(r[a], r[b])
+            except ValueError as error:  # vectors of different lengths
+                raise SignalShapeError(
+                    f"cannot combine the operands of '{node}': shapes "
+                    f"{np.shape(r[a])} and {np.shape(r[b])} ({error})"
+                ) from None
+            if checked:
+                _check_finite(out, node, vector)
+            return out
+
+        return step
+
+    def function_step(self, node: Function) -> Step:
+        a = self.expr_register(node.arg)
+        if node.name == "norm":
+            if not _is_vector(node.arg, self.vectors):
+                raise FormulaError(
+                    f"norm() takes a vector expression, but '{node.arg}' in '{node}' is a scalar"
+                )
+            return lambda r: np.sqrt(np.einsum("...k,...k->...", r[a], r[a]))
+        if node.name == "abs":
+            return lambda r: np.abs(r[a])
+        ufunc = {"sqrt": np.sqrt, "exp": np.exp}[node.name]
+        vector = _is_vector(node, self.vectors)
+
+        def step(r: Registers) -> Any:
+            with np.errstate(all="ignore"):
+                out = ufunc(r[a])
+            _check_finite(out, node, vector)
+            return out
+
+        return step
+
+    def component_step(self, node: Component) -> Step:
+        if not _is_vector(node.arg, self.vectors):
+            raise FormulaError(
+                f"'{node}' takes a component of '{node.arg}', which is not a vector expression"
+            )
+        a, index = self.expr_register(node.arg), node.index
+
+        def step(r: Registers) -> Any:
+            vector = r[a]
+            if index >= vector.shape[-1]:
+                raise SignalShapeError(
+                    f"'{node}' takes component {index} of a vector with "
+                    f"{vector.shape[-1]} components"
+                )
+            return vector[..., index]
+
+        return step
+
+
+def _check_finite(values: Any, node: Expr, vector: bool) -> None:
+    array = np.asarray(values)
+    if np.isfinite(array).all():
+        return
+    bad = np.argwhere(~np.isfinite(array))[0]
+    time_axis = -2 if vector else -1
+    step = int(bad[time_axis]) if array.ndim else 0
+    raise SignalValueError(
+        f"'{node}' is not a finite number at step {step} (division by zero, overflow, or "
+        "a value outside the function's domain)"
+    )
+
+
+def _children(node: Expr) -> tuple[Expr, ...]:
+    if isinstance(node, Neg | Function | Component):
+        return (node.arg,)
+    if isinstance(node, BinOp):
+        return (node.left, node.right)
+    return ()
+
+
+def _expressions(formula: Formula) -> list[Expr]:
+    """The predicates' sides in formula order."""
+    if isinstance(formula, Predicate):
+        return [formula.left, formula.right]
+    return [expr for child in formula.children() for expr in _expressions(child)]
+
+
+def _collect_signals(node: Formula, names: list[str]) -> list[str]:
+    def visit(expr: Expr) -> None:
+        if isinstance(expr, Signal):
+            if expr.name not in names:
+                names.append(expr.name)
+        for child in _children(expr):
+            visit(child)
+
+    for expr in _expressions(node):
+        visit(expr)
+    return names
+
+
+def _vector_signals(formula: Formula) -> frozenset[str]:
+    """Signals used under ``norm`` or ``[i]``; a signal used both ways is an error."""
+    uses: dict[str, set[bool]] = {}
+
+    def visit(expr: Expr, vector_context: bool) -> None:
+        if isinstance(expr, Signal):
+            uses.setdefault(expr.name, set()).add(vector_context)
+        for child in _children(expr):
+            visit(child, vector_context or _is_scalarising(expr))
+
+    for expr in _expressions(formula):
+        visit(expr, False)
+    both = sorted(name for name, kinds in uses.items() if len(kinds) == 2)
+    if both:
+        raise FormulaError(
+            f"signal '{both[0]}' is used both as a vector (under norm() or [i]) and as a scalar "
+            f"in '{formula}'"
+        )
+    return frozenset(name for name, kinds in uses.items() if True in kinds)
+
+
+def _is_scalarising(expr: Expr) -> bool:
+    return isinstance(expr, Component) or (isinstance(expr, Function) and expr.name == "norm")
+
+
+def _is_vector(expr: Expr, vectors: frozenset[str]) -> bool:
+    if isinstance(expr, Signal):
+        return expr.name in vectors
+    if _is_scalarising(expr) or isinstance(expr, Constant):
+        return False
+    return any(_is_vector(child, vectors) for child in _children(expr))
+
+
+def _horizon(formula: Formula, dt: float) -> int | None:
+    """How many steps past t the value at t depends on (None: to the end of the trace)."""
+    if isinstance(formula, Predicate | Truth):
+        return 0
+    inner = [_horizon(child, dt) for child in formula.children()]
+    if any(h is None for h in inner):
+        return None
+    reach = max(h for h in inner if h is not None)
+    if isinstance(formula, Always | Eventually | Until):
+        _, hi = formula.interval.steps(dt)
+        return None if hi is None else hi + reach
+    return reach
