@@ -2,9 +2,9 @@
 
 * ``stlreward/Quadrotor-v0``: quadrotor position control (Sec. V-B), a Crazyflie 2.x flown by
   its four rotor speeds at 200 Hz. ``gymnasium.make("stlreward/Quadrotor-v0")`` gives
-  :class:`QuadrotorEnv` under a 1000-step ``TimeLimit``;
-  ``gymnasium.make_vec("stlreward/Quadrotor-v0", num_envs=N, vectorization_mode="vector_entry_point")``
-  gives the batched :class:`QuadrotorVectorEnv` with the same time limit.
+  :class:`QuadrotorEnv` under a 1000-step ``TimeLimit``; ``gymnasium.make_vec(
+  "stlreward/Quadrotor-v0", num_envs=N, vectorization_mode="vector_entry_point")`` gives the
+  batched :class:`QuadrotorVectorEnv` with the same time limit.
 
 Gymnasium is an optional dependency (the ``rl`` extra); ``import stlreward`` does not import this
 module.

@@ -144,11 +144,11 @@ class QuadrotorParams:
 
 
 CRAZYFLIE_2 = QuadrotorParams(
-    # Take-off mass with battery (Bitcraze Crazyflie 2.0 datasheet: 27 g; also Foerster 2015).
+    # Take-off mass with battery (Bitcraze Crazyflie 2.0 datasheet: 27 g).
     mass=0.027,
     # Diagonal of the inertia tensor identified by Foerster (2015), as reproduced in Bitcraze's
-    # crazyflie-firmware and crazyflie-simulation; the off-diagonal terms (< 6 % of the
-    # diagonal) are dropped so that the body axes are principal axes.
+    # crazyflie-firmware and crazyflie-simulation; the off-diagonal terms (up to 1.8e-6, about
+    # 11 % of the smallest diagonal term) are dropped so that the body axes are principal axes.
     inertia=(16.571710e-6, 16.655602e-6, 29.261652e-6),
     # Half of the 92 mm motor-to-motor diagonal (Bitcraze datasheet; firmware ARM_LENGTH).
     arm_length=0.046,
@@ -166,7 +166,19 @@ CRAZYFLIE_2 = QuadrotorParams(
     max_body_rate=math.radians(2000.0),
     gravity=9.81,
 )
-"""Parameters of a Bitcraze Crazyflie 2.x nano quadrotor (27 g, 92 mm)."""
+"""Parameters of a Bitcraze Crazyflie 2.x nano quadrotor (27 g, 92 mm).
+
+Hover speed 1760 rad/s (67 % of the maximum), thrust-to-weight ratio 2.2. Sources, cited per
+value in the comments above and in ``docs/envs/quadrotor.md``:
+
+* J. Foerster, "System Identification of the Crazyflie 2.0 Nano Quadrocopter", Bachelor
+  thesis, ETH Zurich (IDSC), 2015: inertia and drag torque per thrust, as reproduced in
+  Bitcraze's crazyflie-firmware (whose constants are "based on Julian Foerster's System
+  Identification") and crazyflie-simulation; the thesis PDF itself was not consulted.
+* Bitcraze, Crazyflie 2.0 / 2.1 datasheets: mass, motor-to-motor diagonal, gyroscope range.
+* Bitcraze, "PWM to thrust" thrust-stand table (crazyflie-firmware docs) and "Measuring
+  propeller RPM, part 3" (blog, 2015): thrust coefficient, maximum rotor speed, motor lag.
+"""
 
 
 def state_derivative(
@@ -226,7 +238,7 @@ def rk4_step(
     O(dt^5) per step) and each body rate is clipped to +-``params.max_body_rate``. The clip
     stands in for the rotational aerodynamic damping that this model leaves out: without it a
     policy that holds full differential thrust spins the airframe up without bound (about
-    600 rad/s^2 in roll for the Crazyflie), and the fixed-step integrator loses accuracy and
+    580 rad/s^2 in roll for the Crazyflie), and the fixed-step integrator loses accuracy and
     then stability once ``omega * dt`` approaches 1. At the Crazyflie's 2000 deg/s limit and
     dt = 5 ms, ``omega * dt`` is 0.17 rad, well inside RK4's accurate range.
 

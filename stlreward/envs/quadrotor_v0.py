@@ -79,15 +79,18 @@ def _box(values: Sequence[float], name: str) -> NDArray[np.float64]:
 
 
 def _single_spaces(
-    goal_low: NDArray[np.float64], goal_high: NDArray[np.float64]
+    goal_low: NDArray[np.float64], goal_high: NDArray[np.float64], params: QuadrotorParams
 ) -> tuple[spaces.Box, spaces.Box]:
-    inf = np.inf
+    # Position and velocity have no physical bound; like CartPole's velocities they get the
+    # largest float32 rather than infinity, which Gymnasium's checker flags.
+    big = float(np.finfo(np.float32).max)
+    rate = params.max_body_rate
     low = np.array(
-        [-inf] * 3 + [-np.pi, -np.pi / 2, -np.pi] + [-inf] * 6 + list(goal_low) + [0.0],
+        [-big] * 3 + [-np.pi, -np.pi / 2, -np.pi] + [-big] * 3 + [-rate] * 3 + list(goal_low) + [0],
         dtype=np.float32,
     )
     high = np.array(
-        [inf] * 3 + [np.pi, np.pi / 2, np.pi] + [inf] * 6 + list(goal_high) + [1.0],
+        [big] * 3 + [np.pi, np.pi / 2, np.pi] + [big] * 3 + [rate] * 3 + list(goal_high) + [1],
         dtype=np.float32,
     )
     observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -187,6 +190,7 @@ class _QuadrotorBatch:
         }
 
     def check_reset(self) -> None:
+        """Raise ResetNeeded unless every quadrotor has been reset at least once."""
         if not self.is_reset.all():
             raise ResetNeeded("Cannot call step() before reset(): the quadrotor has no state yet.")
 
@@ -197,7 +201,7 @@ def _norm(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     return result
 
 
-class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
     """Fly a Crazyflie 2.x quadrotor to a random goal by commanding its four rotor speeds.
 
     A vector version exists, :class:`QuadrotorVectorEnv`, which steps N of these with the same
@@ -238,7 +242,7 @@ class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     The paper's vanilla reward (6): ``r = -(4e-3 |x - g| + 2e-4 |theta| + 3e-4 |omega| +
     5e-4 |v|)``, with theta the Euler angles, omega the body rates and v the linear velocity.
-    It is never positive; about -0.006 per step at 1 m from the goal.
+    It is never positive: -0.004 per step at rest 1 m from the goal.
 
     ## Starting State
 
@@ -305,12 +309,14 @@ class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None:
-            raise ValueError(f"QuadrotorEnv does not render; render_mode must be None, got {render_mode!r}")
+            raise ValueError(
+                f"QuadrotorEnv does not render; render_mode must be None, got {render_mode!r}"
+            )
         low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
         if np.any(low > high):
             raise ValueError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
         self.render_mode = render_mode
-        self.observation_space, self.action_space = _single_spaces(low, high)
+        self.observation_space, self.action_space = _single_spaces(low, high, params)
         self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high)
 
     @property
@@ -337,10 +343,10 @@ class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Apply one motor command for 5 ms."""
         self._batch.check_reset()
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (4,):
-            raise ValueError(f"action must have shape (4,), got shape {action.shape}")
-        reward, terminated = self._batch.step(action[None, :])
+        command = np.asarray(action, dtype=np.float64)
+        if command.shape != (4,):
+            raise ValueError(f"action must have shape (4,), got shape {command.shape}")
+        reward, terminated = self._batch.step(command[None, :])
         obs = self._batch.observations()[0]
         return obs, float(reward[0]), bool(terminated[0]), False, self._info()
 
@@ -352,15 +358,14 @@ class QuadrotorEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         }
 
 
-class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
     """N quadrotors of :class:`QuadrotorEnv` stepped together by one batched simulator.
 
     Sub-env i behaves exactly like ``gymnasium.make("stlreward/Quadrotor-v0")`` reset with seed
     ``seed + i`` inside a ``SyncVectorEnv``: each sub-env draws its starts and goals from its own
     generator, and the time limit and autoreset are handled here the way ``TimeLimit`` and
-    ``SyncVectorEnv`` handle them. Build it with
-    ``gymnasium.make_vec("stlreward/Quadrotor-v0", num_envs=N, vectorization_mode="vector_entry_point")``
-    or directly.
+    ``SyncVectorEnv`` handle them. Build it directly or with ``gymnasium.make_vec(
+    "stlreward/Quadrotor-v0", num_envs=N, vectorization_mode="vector_entry_point")``.
 
     Autoreset: ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP``, chosen by
     ``autoreset_mode`` and declared in ``self.metadata["autoreset_mode"]``. With ``NEXT_STEP``,
@@ -448,7 +453,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDA
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self.single_observation_space, self.single_action_space = _single_spaces(low, high)
+        self.single_observation_space, self.single_action_space = _single_spaces(low, high, params)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
@@ -470,7 +475,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDA
         return self._batch.state.T.copy()
 
     @property
-    def np_random_seed(self) -> tuple[int | None, ...]:
+    def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]
         """The seed of each sub-env's generator, as ``SyncVectorEnv.np_random_seed`` gives."""
         return tuple(self._seeds)
 
@@ -520,19 +525,19 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDA
     ]:
         """Apply one motor command per sub-env for 5 ms, autoresetting finished sub-envs."""
         self._batch.check_reset()
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, 4):
+        commands = np.asarray(actions, dtype=np.float64)
+        if commands.shape != (self.num_envs, 4):
             raise ValueError(
-                f"actions must have shape ({self.num_envs}, 4), got shape {actions.shape}"
+                f"actions must have shape ({self.num_envs}, 4), got shape {commands.shape}"
             )
-        rewards, terminated = self._batch.step(actions)
+        rewards, terminated = self._batch.step(commands)
         self._elapsed += 1
         truncated = self._elapsed >= self.max_episode_steps
 
         if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
             # Sub-envs that ended last step were stepped above along with the rest (cheaper than
             # masking the batch); their step is discarded here and replaced by a reset.
-            for i in np.flatnonzero(self._autoreset):
+            for i in np.flatnonzero(self._autoreset).tolist():
                 self._batch.reset_one(i, self._rng(i))
                 self._elapsed[i] = 0
             rewards[self._autoreset] = 0.0
@@ -547,13 +552,13 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDA
             info = self._info()
             if done.any():
                 final_obs = np.full(self.num_envs, None, dtype=object)
-                for i in np.flatnonzero(done):
+                for i in np.flatnonzero(done).tolist():
                     final_obs[i] = obs[i]
                 final_info = {**info}
                 for key in list(info):
                     if not key.startswith("_"):
                         final_info[f"_{key}"] = done.copy()
-                for i in np.flatnonzero(done):
+                for i in np.flatnonzero(done).tolist():
                     self._batch.reset_one(i, self._rng(i))
                     self._elapsed[i] = 0
                 obs = self._batch.observations()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -25,30 +24,38 @@ def prepare_signals(
         SignalValueError: a signal is not numeric or holds NaN or infinity (the message names
             the signal and the step).
     """
-    if not hasattr(signals, "keys") or not hasattr(signals, "__getitem__"):
+    try:
+        values = [signals[name] for name in names]
+    except KeyError:
+        raise MissingSignalError(_missing(signals, names)) from None
+    except TypeError:
         raise SignalValueError(
             f"signals must be a mapping of names to arrays, received {type(signals).__name__}"
-        )
-    missing = [name for name in names if name not in signals]
-    if missing:
-        given = ", ".join(repr(key) for key in signals.keys()) or "none"
-        raise MissingSignalError(
-            f"the formula uses signal {missing[0]!r}, which was not given (given: {given})"
-        )
+        ) from None
     registers: list[Any] = [None]
     shape: tuple[int, ...] | None = None
-    for name in names:
-        array = _as_float_array(name, signals[name])
+    for name, value in zip(names, values, strict=True):
+        if type(value) is np.ndarray and value.dtype == np.float64:
+            array = value
+        else:
+            array = _as_float_array(name, value)
         vector = name in vectors
         base = _base_shape(name, array, vector)
         if shape is None:
             shape = base
         elif base != shape:
             raise SignalShapeError(_shape_mismatch(signals, names, vectors))
-        _check_finite(name, array, vector)
+        if not np.isfinite(array).all():
+            raise SignalValueError(_first_nonfinite(name, array, vector))
         registers.append(array)
     registers[0] = shape if shape is not None else _shape_without_signals(signals)
     return registers
+
+
+def _missing(signals: Mapping[str, ArrayLike], names: tuple[str, ...]) -> str:
+    missing = next(name for name in names if name not in signals)
+    given = ", ".join(repr(key) for key in signals.keys()) or "none"
+    return f"the formula uses signal {missing!r}, which was not given (given: {given})"
 
 
 def _shape_without_signals(signals: Mapping[str, ArrayLike]) -> tuple[int, ...]:
@@ -86,23 +93,15 @@ def _base_shape(name: str, array: np.ndarray[Any, Any], vector: bool) -> tuple[i
     return tuple(base)
 
 
-def _check_finite(name: str, array: np.ndarray[Any, Any], vector: bool) -> None:
-    # One reduction is enough: a sum is finite only if every term is (barring overflow, which
-    # the exact check below then clears).
-    if math.isfinite(np.add.reduce(array, axis=None)):
-        return
-    bad = ~np.isfinite(array)
-    if not bad.any():
-        return
-    where = tuple(int(i) for i in np.argwhere(bad)[0])
-    value = array[where]
+def _first_nonfinite(name: str, array: np.ndarray[Any, Any], vector: bool) -> str:
+    where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
     time_axis = len(where) - (2 if vector else 1)
     detail = f"at step {where[time_axis]}"
     if time_axis > 0:
         detail += f" of batch item {where[:time_axis]}"
     if vector:
         detail += f", component {where[-1]}"
-    raise SignalValueError(f"signal {name!r} has {value} {detail}")
+    return f"signal {name!r} has {array[where]} {detail}"
 
 
 def _shape_mismatch(

@@ -18,6 +18,7 @@ Each has a direct reference in the tests (a loop over t), which is the oracle th
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,6 +73,8 @@ def sliding_reduce(op: np.ufunc, x: Array, lo: int, hi: int | None, identity: fl
         core = op.accumulate(y[..., ::-1], axis=-1)[..., ::-1]
     elif n == 1:
         core = y.copy()
+    elif rest * n <= _GATHER_LIMIT:
+        core = _gather(op, y, n, identity)
     else:
         core = _van_herk(op, y, n, identity)
     if lo == 0:
@@ -80,6 +83,25 @@ def sliding_reduce(op: np.ufunc, x: Array, lo: int, hi: int | None, identity: fl
     out[..., :rest] = core
     out[..., rest:] = identity
     return out
+
+
+# Below this many window elements a direct gather beats van Herk's fixed overhead of about ten
+# NumPy calls; it matters for short partial signals, where per-call overhead dominates.
+_GATHER_LIMIT = 1024
+
+
+def _gather(op: np.ufunc, y: Array, n: int, identity: float) -> Array:
+    rest = y.shape[-1]
+    padded = np.concatenate((y, np.full((*y.shape[:-1], 1), identity)), axis=-1)
+    windows = padded[..., _window_indices(rest, n)]  # shape: [*batch, rest, n]
+    out: Array = op.reduce(windows, axis=-1)
+    return out
+
+
+@lru_cache(maxsize=256)
+def _window_indices(rest: int, n: int) -> NDArray[np.intp]:
+    """``[t, d] -> t + d``, or ``rest`` (the padding slot) past the end."""
+    return np.minimum(np.arange(rest)[:, None] + np.arange(n)[None, :], rest)
 
 
 def _van_herk(op: np.ufunc, y: Array, n: int, identity: float) -> Array:

@@ -235,12 +235,6 @@ class _Compiler:
         raise FormulaError(f"cannot evaluate {type(node).__name__} node {node}")
 
     def predicate_step(self, node: Predicate) -> Step:
-        for side in (node.left, node.right):
-            if _is_vector(side, self.vectors):
-                raise FormulaError(
-                    f"the predicate '{node}' compares the vector expression '{side}'; "
-                    f"compare a scalar such as norm({side}) or a component ({side})[0]"
-                )
         left, right = self.expr_register(node.left), self.expr_register(node.right)
         strict = _STRICT[node.op]
         predicate = self.algebra.predicate
@@ -395,7 +389,8 @@ def _vector_signals(formula: Formula) -> frozenset[str]:
     if both:
         raise FormulaError(
             f"signal '{both[0]}' is used both as a vector (under norm() or [i]) and as a scalar "
-            f"in '{formula}'"
+            f"in '{formula}'; a predicate compares scalars, such as norm({both[0]}) or a "
+            f"component {both[0]}[i]"
         )
     return frozenset(name for name, kinds in uses.items() if True in kinds)
 

@@ -37,7 +37,9 @@ def reference_derivative(
     accel = rotation @ force_body / params.mass - np.array([0.0, 0.0, params.gravity])
     positions = ROTOR_POSITIONS * params.rotor_offset
     torque = sum(np.cross(r, [0.0, 0.0, f]) for r, f in zip(positions, thrusts, strict=True))
-    torque = torque + np.array([0.0, 0.0, params.torque_to_thrust * REACTION_TORQUE_SIGNS @ thrusts])
+    torque = torque + np.array(
+        [0.0, 0.0, params.torque_to_thrust * REACTION_TORQUE_SIGNS @ thrusts]
+    )
     inertia = np.diag(params.inertia)
     omega_dot = np.linalg.solve(inertia, torque - np.cross(omega, inertia @ omega))
     # q' = 1/2 q (x) (0, omega), Hamilton product written as a matrix acting on (0, omega).

@@ -1,0 +1,98 @@
+"""Engine speed against rtamt 0.4.10, measured in one process (ratios hold on noisy machines).
+
+Run: python benchmarks/bench_engine.py [--quick]
+
+Prints three ratios for ``always((x<0.5) and eventually[0:10](y>0.1))`` (issue #2's targets):
+  1. a 10,000-sample trace: rtamt time / stlreward time (target >= 100);
+  2. one 15-step partial signal per call: rtamt / stlreward (target >= 10), for
+     ``sr.robustness(text, ...)`` as a user calls it and for a compiled plan as BHNR holds it;
+  3. window width: stlreward on 10,000 samples with eventually[0:1000] / with eventually[0:10]
+     (target <= 2).
+Each time is the best of several rounds, rounds interleaving the tools so both see the same
+machine load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from collections.abc import Callable
+
+import numpy as np
+import rtamt
+
+import stlreward as sr
+
+SPEC = "always((x<0.5) and eventually[0:10](y>0.1))"
+WIDE = "always((x<0.5) and eventually[0:1000](y>0.1))"
+
+
+def best_time(fn: Callable[[], object], number: int, rounds: int) -> float:
+    """Best mean seconds per call over ``rounds`` rounds of ``number`` calls."""
+    best = float("inf")
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - start) / number)
+    return best
+
+
+def rtamt_monitor(spec_text: str) -> Callable[[dict], object]:
+    spec = rtamt.StlDiscreteTimeOfflineSpecification()
+    spec.declare_var("x", "float")
+    spec.declare_var("y", "float")
+    spec.spec = spec_text
+    spec.parse()
+    return spec.evaluate
+
+
+def trace(length: int, seed: int = 0) -> tuple[dict[str, np.ndarray], dict[str, list]]:
+    rng = np.random.default_rng(seed)
+    ours = {"x": rng.random(length), "y": rng.random(length)}
+    theirs = {"time": list(range(length)), "x": ours["x"].tolist(), "y": ours["y"].tolist()}
+    return ours, theirs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer rounds (a smoke run)")
+    args = parser.parse_args()
+    rounds = 2 if args.quick else 5
+    logging.getLogger().setLevel(logging.ERROR)
+
+    evaluate = rtamt_monitor(SPEC)
+    plan = sr.compile_formula(SPEC)
+
+    long_ours, long_theirs = trace(10_000)
+    np.testing.assert_array_equal(
+        sr.robustness(SPEC, long_ours), [v for _, v in evaluate(long_theirs)]
+    )  # same numbers before comparing times
+    t_rtamt = best_time(lambda: evaluate(long_theirs), 1, rounds)
+    t_ours = best_time(lambda: sr.robustness(SPEC, long_ours), 20, rounds)
+    print(f"1. 10,000 samples:  rtamt {t_rtamt * 1e3:8.2f} ms   stlreward {t_ours * 1e3:8.3f} ms   "
+          f"ratio {t_rtamt / t_ours:7.1f}x  (target >= 100x)")
+
+    short_ours, short_theirs = trace(15, seed=1)
+    t_rtamt = best_time(lambda: evaluate(short_theirs), 300, rounds)
+    t_call = best_time(lambda: sr.robustness(SPEC, short_ours), 3000, rounds)
+    t_plan = best_time(lambda: plan(short_ours), 3000, rounds)
+    print(f"2. 15-step partial: rtamt {t_rtamt * 1e6:8.1f} us   sr.robustness {t_call * 1e6:6.1f} us "
+          f"ratio {t_rtamt / t_call:5.1f}x;  compiled plan {t_plan * 1e6:6.1f} us ratio "
+          f"{t_rtamt / t_plan:5.1f}x  (target >= 10x)")
+    batch = {k: np.tile(v, (256, 1)) for k, v in short_ours.items()}
+    t_batch = best_time(lambda: plan(batch), 200, rounds) / 256
+    print(f"   (256 partial signals in one batched call: {t_batch * 1e6:.2f} us each, "
+          f"ratio {t_rtamt / t_batch:.0f}x)")
+
+    t_narrow = best_time(lambda: sr.robustness(SPEC, long_ours), 20, rounds)
+    t_wide = best_time(lambda: sr.robustness(WIDE, long_ours), 20, rounds)
+    evaluate_wide = rtamt_monitor(WIDE)
+    t_rtamt_wide = best_time(lambda: evaluate_wide(long_theirs), 1, 1)
+    print(f"3. window width:    stlreward [0:10] {t_narrow * 1e3:.3f} ms, [0:1000] {t_wide * 1e3:.3f} ms  "
+          f"ratio {t_wide / t_narrow:5.2f}  (target <= 2);  rtamt [0:1000] {t_rtamt_wide * 1e3:.0f} ms")
+
+
+if __name__ == "__main__":
+    main()

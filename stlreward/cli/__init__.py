@@ -1,0 +1,1 @@
+"""The command line: ``stlreward robustness`` and ``stlreward demo``."""

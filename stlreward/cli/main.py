@@ -1,0 +1,118 @@
+"""The ``stlreward`` command line.
+
+Subcommands:
+    robustness SPEC TRACE.csv   robustness of SPEC at every step of a CSV trace (CSV out)
+    demo                        the paper's Example 1 and the cart-pole spec on real traces
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from stlreward.errors import STLError
+from stlreward.semantics import Algebra, Smooth, robustness
+from stlreward.semantics.algebra import resolve_semantics
+
+__all__ = ["main"]
+
+
+def _semantics(name: str, temperature: float | None) -> str | Algebra:
+    if temperature is not None:
+        if name != "smooth":
+            raise STLError(f"--temperature applies to --semantics smooth, not {name!r}")
+        return Smooth(temperature)
+    return resolve_semantics(name)
+
+
+def _robustness_command(args: argparse.Namespace) -> int:
+    from stlreward.cli.traces import read_trace
+
+    trace = read_trace(args.trace)
+    time_dt = trace.sampling_period()
+    dt = args.dt if args.dt is not None else (time_dt or 1.0)
+    if args.dt is not None and time_dt is not None and not np.isclose(args.dt, time_dt):
+        print(
+            f"warning: --dt {args.dt:g} differs from the time column's period {time_dt:g}; "
+            "using --dt",
+            file=sys.stderr,
+        )
+    semantics = _semantics(args.semantics, args.temperature)
+    rho = robustness(args.spec, trace.signals, semantics=semantics, dt=dt)
+    out = open(args.output, "w", newline="") if args.output else sys.stdout
+    try:
+        writer = csv.writer(out)
+        writer.writerow(["step", "time", "robustness"])
+        for step, value in enumerate(rho):
+            time = trace.time[step] if trace.time is not None else step * dt
+            writer.writerow([step, f"{time:.10g}", repr(float(value))])
+    finally:
+        if out is not sys.stdout:
+            out.close()
+    if args.plot:
+        from stlreward.cli.plotting import plot_robustness
+
+        label = semantics if isinstance(semantics, str) else semantics.name
+        plot_robustness(args.plot, trace.signals, [(f"ρ ({label})", rho)], dt, args.spec)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0
+
+
+def _demo_command(args: argparse.Namespace) -> int:
+    from stlreward.cli.demo import run_demo
+
+    run_demo(args.out)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``stlreward``."""
+    parser = argparse.ArgumentParser(
+        prog="stlreward", description="STL specifications as rewards for reinforcement learning."
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    rob = commands.add_parser(
+        "robustness",
+        help="robustness of a spec at every step of a CSV trace",
+        description="Print the robustness of SPEC at every step of TRACE.csv as CSV "
+        "(step,time,robustness). The CSV has a header of signal names; columns pos[0], pos[1] "
+        "form a vector signal pos; a 'time' column gives the sampling period.",
+    )
+    rob.add_argument("spec", help="the STL spec, e.g. 'always((x < 0.5) and eventually[0:10](y > 0.1))'")
+    rob.add_argument("trace", help="CSV file of signals")
+    rob.add_argument("--semantics", default="classical", choices=["classical", "filtering", "smooth"])
+    rob.add_argument("--temperature", type=float, help="temperature of the smooth semantics (default 1)")
+    rob.add_argument("--dt", type=float, help="sampling period (default: from the time column, else 1)")
+    rob.add_argument("--output", "-o", help="write the CSV here instead of standard output")
+    rob.add_argument("--plot", metavar="PNG", help="also draw the signals and the robustness")
+    rob.set_defaults(handler=_robustness_command)
+
+    demo = commands.add_parser(
+        "demo", help="the paper's Example 1 and the cart-pole spec on real traces"
+    )
+    demo.add_argument("--out", default="demo_output", help="folder for the figures")
+    demo.set_defaults(handler=_demo_command)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``stlreward`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        status: int = args.handler(args)
+    except (STLError, OSError) as error:
+        print(f"stlreward: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("stlreward: interrupted", file=sys.stderr)
+        return 130
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

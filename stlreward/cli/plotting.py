@@ -1,0 +1,57 @@
+"""Figures of signals and their robustness (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["plot_robustness"]
+
+
+def plot_robustness(
+    path: str | Path,
+    signals: Mapping[str, NDArray[np.float64]],
+    curves: Sequence[tuple[str, NDArray[np.float64]]],
+    dt: float,
+    title: str,
+) -> Path:
+    """Signals in the top panel, one robustness curve per panel below; saved as PNG.
+
+    Args:
+        path: output file.
+        signals: name to samples (T,) or (T, k).
+        curves: (label, values of shape (T,)) per robustness panel.
+        dt: sampling period, for the time axis.
+        title: figure title (the spec).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display on servers and CI
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1 + len(curves), 1, sharex=True, figsize=(8, 2.2 * (1 + len(curves))))
+    for name, values in signals.items():
+        time = np.arange(values.shape[0]) * dt
+        if values.ndim == 1:
+            axes[0].plot(time, values, label=name)
+        else:
+            for k in range(values.shape[1]):
+                axes[0].plot(time, values[:, k], label=f"{name}[{k}]")
+    axes[0].set_ylabel("signals")
+    axes[0].legend(loc="upper right", fontsize="small", ncol=4)
+    for axis, (label, values) in zip(axes[1:], curves, strict=True):
+        time = np.arange(values.shape[0]) * dt
+        finite = np.where(np.isfinite(values), values, np.nan)
+        axis.step(time, finite, where="post", color="tab:red")
+        axis.axhline(0.0, color="grey", linewidth=0.8)
+        axis.set_ylabel(label, fontsize="small")
+    axes[-1].set_xlabel("time")
+    fig.suptitle(title, fontsize="medium")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,1 @@
+"""Integrations of stlreward with learning libraries."""

@@ -1,0 +1,1 @@
+"""Stable-Baselines3 integration (replay buffers, callbacks, learners)."""
