@@ -14,6 +14,7 @@ Readings (``--readings``; all with the Double-DQN target):
 * ``steps15-mse``      every 15 env steps, squared-error loss
 * ``episodes15-huber`` synced at the end of every 15th episode (callback), Huber loss
 * ``episodes15-mse``   every 15th episode, squared-error loss
+* ``<any of the above>-tf1``  the same with ``train_freq=1`` (a gradient step every env step)
 
 Everything not in Table I is SB3's DQN default unless set below (``COMMON``): 64x64 ReLU MLP,
 batch 64, ``train_freq=4``, one gradient step per update, ``learning_starts=100``, epsilon
@@ -66,12 +67,17 @@ COMMON: dict[str, Any] = {
     "policy_kwargs": {"net_arch": [64, 64], "activation_fn": th.nn.ReLU},
 }
 
-# reading -> (loss, target-sync unit)
-READINGS: dict[str, tuple[str, str]] = {
-    "steps15-huber": ("huber", "steps"),
-    "steps15-mse": ("mse", "steps"),
-    "episodes15-huber": ("huber", "episodes"),
-    "episodes15-mse": ("mse", "episodes"),
+# reading -> (loss, target-sync unit, overrides of COMMON)
+READINGS: dict[str, tuple[str, str, dict[str, Any]]] = {
+    "steps15-huber": ("huber", "steps", {}),
+    "steps15-mse": ("mse", "steps", {}),
+    "episodes15-huber": ("huber", "episodes", {}),
+    "episodes15-mse": ("mse", "episodes", {}),
+    # a gradient step after every env step, as in the Keras cart-pole DQN lineage
+    "steps15-huber-tf1": ("huber", "steps", {"train_freq": 1}),
+    "steps15-mse-tf1": ("mse", "steps", {"train_freq": 1}),
+    "episodes15-huber-tf1": ("huber", "episodes", {"train_freq": 1}),
+    "episodes15-mse-tf1": ("mse", "episodes", {"train_freq": 1}),
 }
 TARGET_UPDATE = 15
 
@@ -163,7 +169,7 @@ def evaluate(model: DoubleDQN) -> list[int]:
 
 def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, Any]:
     """Train one (reading, seed) and return its record."""
-    loss, unit = READINGS[reading]
+    loss, unit, overrides = READINGS[reading]
     env = VanillaCartPoleReward(gym.make(ENV_ID))
     model = DoubleDQN(
         "MlpPolicy",
@@ -173,7 +179,7 @@ def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, A
         target_update_interval=TARGET_UPDATE if unit == "steps" else NEVER,
         seed=seed,
         device="cpu",
-        **COMMON,
+        **{**COMMON, **overrides},
     )
     qmon, curve = QMonitor(), PeriodicEval(eval_every)
     callbacks: list[BaseCallback] = [qmon, curve]

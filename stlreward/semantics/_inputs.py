@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -11,6 +12,8 @@ from numpy.typing import ArrayLike
 from stlreward.errors import MissingSignalError, SignalShapeError, SignalValueError
 
 __all__ = ["prepare_signals"]
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 def prepare_signals(
@@ -35,17 +38,21 @@ def prepare_signals(
     registers: list[Any] = [None]
     shape: tuple[int, ...] | None = None
     for name, value in zip(names, values, strict=True):
-        if type(value) is np.ndarray and value.dtype == np.float64:
+        if type(value) is np.ndarray and value.dtype is _FLOAT64:
             array = value
         else:
             array = _as_float_array(name, value)
         vector = name in vectors
-        base = _base_shape(name, array, vector)
+        base = array.shape[:-1] if vector else array.shape
+        if not base or not base[-1]:
+            _base_shape(name, array, vector)  # raises the precise error
         if shape is None:
             shape = base
         elif base != shape:
             raise SignalShapeError(_shape_mismatch(signals, names, vectors))
-        if not np.isfinite(array).all():
+        # A sum of squares is finite iff every sample is (or it overflowed, which the exact
+        # check clears); BLAS's dot is the cheapest reduction and raises no FP warnings.
+        if not math.isfinite(np.vdot(array, array)) and not np.isfinite(array).all():
             raise SignalValueError(_first_nonfinite(name, array, vector))
         registers.append(array)
     registers[0] = shape if shape is not None else _shape_without_signals(signals)

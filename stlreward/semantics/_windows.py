@@ -8,7 +8,7 @@ Arrays have shape ``(*batch, T)``; inputs are never modified.
 Cost does not grow with the window width where the operation allows:
 
 * :func:`sliding_reduce` — a NumPy ufunc (max, min, +, ×, logaddexp): van Herk/Gil-Werman, three
-  ufunc passes per operator whatever the width, O(T).
+  ufunc passes per operator whatever the width, O(T); small inputs take one ``reduceat``.
 * :func:`sliding_fold` — any associative combine on tuples of arrays (e.g. the composition of the
   maps that define *until*): binary lifting, O(T log w) work in O(log w) vectorised steps.
 
@@ -64,17 +64,20 @@ def sliding_reduce(op: np.ufunc, x: Array, lo: int, hi: int | None, identity: fl
         scan alone, which keeps the kernel exact for non-idempotent operations (sums, products).
     """
     length = x.shape[-1]
+    if lo == 0 and (hi is None or hi >= length - 1):  # the common G/F: a suffix scan
+        out: Array = op.accumulate(x[..., ::-1], axis=-1)[..., ::-1]
+        return out
     if lo >= length:
         return np.full_like(x, identity)
-    y = x[..., lo:]
+    y = x[..., lo:] if lo else x
     rest = length - lo
     n = rest if hi is None else hi - lo + 1
     if n >= rest:  # every window reaches the end of the trace: a suffix scan
         core = op.accumulate(y[..., ::-1], axis=-1)[..., ::-1]
     elif n == 1:
         core = y.copy()
-    elif rest * n <= _GATHER_LIMIT:
-        core = _gather(op, y, n, identity)
+    elif rest * n <= _REDUCEAT_LIMIT:
+        core = _reduceat(op, y, n, identity)
     else:
         core = _van_herk(op, y, n, identity)
     if lo == 0:
@@ -85,23 +88,29 @@ def sliding_reduce(op: np.ufunc, x: Array, lo: int, hi: int | None, identity: fl
     return out
 
 
-# Below this many window elements a direct gather beats van Herk's fixed overhead of about ten
-# NumPy calls; it matters for short partial signals, where per-call overhead dominates.
-_GATHER_LIMIT = 1024
+# Up to this many window elements in all, one `reduceat` call (each window reduced in C) beats
+# van Herk's fixed cost of about ten NumPy calls: it matters for short partial signals, where
+# per-call overhead dominates. Past it, van Herk's O(T) wins.
+_REDUCEAT_LIMIT = 16384
 
 
-def _gather(op: np.ufunc, y: Array, n: int, identity: float) -> Array:
+def _reduceat(op: np.ufunc, y: Array, n: int, identity: float) -> Array:
     rest = y.shape[-1]
-    padded = np.concatenate((y, np.full((*y.shape[:-1], 1), identity)), axis=-1)
-    windows = padded[..., _window_indices(rest, n)]  # shape: [*batch, rest, n]
-    out: Array = op.reduce(windows, axis=-1)
+    padded = np.empty((*y.shape[:-1], rest + 1))  # one identity slot past the end
+    padded[..., :rest] = y
+    padded[..., rest] = identity
+    out: Array = op.reduceat(padded, _window_bounds(rest, n), axis=-1)[..., ::2]
     return out
 
 
 @lru_cache(maxsize=256)
-def _window_indices(rest: int, n: int) -> NDArray[np.intp]:
-    """``[t, d] -> t + d``, or ``rest`` (the padding slot) past the end."""
-    return np.minimum(np.arange(rest)[:, None] + np.arange(n)[None, :], rest)
+def _window_bounds(rest: int, n: int) -> NDArray[np.intp]:
+    """``[start0, end0, start1, end1, ...]``: reduceat reduces each [start, end); odd slots unused."""
+    starts = np.arange(rest)
+    bounds = np.empty(2 * rest, dtype=np.intp)
+    bounds[0::2] = starts
+    bounds[1::2] = np.minimum(starts + n, rest)
+    return bounds
 
 
 def _van_herk(op: np.ufunc, y: Array, n: int, identity: float) -> Array:

@@ -107,6 +107,11 @@ class Algebra:
         self.distributive = distributive
         self.name = name
 
+    @property
+    def predicate_is_margin(self) -> bool:
+        """True where a predicate's value is its margin (lets the engine skip a call)."""
+        return self._predicate is None and type(self).predicate is Algebra.predicate
+
     def __repr__(self) -> str:
         return f"<Algebra {self.name}>"
 

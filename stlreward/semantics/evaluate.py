@@ -49,12 +49,13 @@ from stlreward.logic import (
     parse,
 )
 from stlreward.semantics._inputs import prepare_signals
+from stlreward.semantics._windows import sliding_reduce
 from stlreward.semantics.algebra import Algebra, resolve_semantics
 
 __all__ = ["Plan", "compile_formula", "robustness"]
 
 Array = NDArray[np.float64]
-Registers = list[Any]  # [shape, *signal arrays, *intermediate results]
+Registers = list[Any]  # [shape, *signal arrays, *constants, *intermediate results]
 Step = Callable[[Registers], Any]
 
 _STRICT = {"<": True, ">": True, "<=": False, ">=": False, "==": False}
@@ -79,6 +80,7 @@ class Plan:
     signals: tuple[str, ...]
     vectors: frozenset[str]
     horizon: int | None
+    _constants: tuple[float, ...]
     _steps: tuple[Step, ...]
 
     def __call__(self, signals: Mapping[str, ArrayLike]) -> Array:
@@ -96,6 +98,7 @@ class Plan:
             MissingSignalError, SignalShapeError, SignalValueError: the signals do not fit.
         """
         registers: Registers = prepare_signals(signals, self.signals, self.vectors)
+        registers.extend(self._constants)
         for step in self._steps:
             registers.append(step(registers))
         result: Array = registers[-1]
@@ -179,13 +182,18 @@ class _Compiler:
         self.dt = dt
         self.vectors = _vector_signals(formula)
         self.signals: list[str] = []
+        self.constants: list[float] = []
         self.steps: list[Step] = []
         self.registers: dict[object, int] = {}
 
     def plan(self) -> Plan:
+        # Signals and constants sit in the first registers, so no step is spent loading them.
         _collect_signals(self.formula, self.signals)
-        for offset, name in enumerate(self.signals, start=1):
-            self.registers[Signal(name)] = offset
+        for name in self.signals:
+            self.registers[Signal(name)] = len(self.registers) + 1
+        for constant in _collect_constants(self.formula):
+            self.registers[constant] = len(self.registers) + 1
+            self.constants.append(constant.value)
         self.formula_register(self.formula)
         return Plan(
             formula=self.formula,
@@ -194,12 +202,13 @@ class _Compiler:
             signals=tuple(self.signals),
             vectors=self.vectors,
             horizon=_horizon(self.formula, self.dt),
+            _constants=tuple(self.constants),
             _steps=tuple(self.steps),
         )
 
     def emit(self, node: object, step: Step) -> int:
         self.steps.append(step)
-        register = len(self.signals) + len(self.steps)
+        register = len(self.signals) + len(self.constants) + len(self.steps)
         self.registers[node] = register
         return register
 
@@ -218,15 +227,20 @@ class _Compiler:
             return lambda r: np.full(r[0], value)
         if isinstance(node, Not):
             a = self.formula_register(node.arg)
-            return lambda r: alg.negation(r[a])
+            negation = alg.negate if _inherits(alg, "negation") else alg.negation
+            return lambda r: negation(r[a])
         if isinstance(node, And | Or | Implies):
             a, b = self.formula_register(node.left), self.formula_register(node.right)
-            op = {And: alg.conjunction, Or: alg.disjunction, Implies: alg.implication}[type(node)]
+            op = _connective(alg, type(node))
             return lambda r: op(r[a], r[b])
         if isinstance(node, Always | Eventually):
             a = self.formula_register(node.arg)
             lo, hi = _steps_of(node.interval, self.dt, node)
-            window = alg.always if isinstance(node, Always) else alg.eventually
+            name = "always" if isinstance(node, Always) else "eventually"
+            op, identity = (alg.otimes, alg.top) if name == "always" else (alg.oplus, alg.bottom)
+            if _inherits(alg, name) and isinstance(op, np.ufunc):
+                return lambda r: sliding_reduce(op, r[a], lo, hi, identity)
+            window = getattr(alg, name)
             return lambda r: window(r[a], lo, hi)
         if isinstance(node, Until):
             a, b = self.formula_register(node.left), self.formula_register(node.right)
@@ -236,18 +250,18 @@ class _Compiler:
 
     def predicate_step(self, node: Predicate) -> Step:
         left, right = self.expr_register(node.left), self.expr_register(node.right)
+        # margin = r[a] - r[b]: positive where the predicate holds
+        a, b = (right, left) if node.op in ("<", "<=") else (left, right)
         strict = _STRICT[node.op]
         predicate = self.algebra.predicate
-        if node.op in (">", ">="):
-            margin: Callable[[Registers], Any] = lambda r: r[left] - r[right]  # noqa: E731
-        elif node.op in ("<", "<="):
-            margin = lambda r: r[right] - r[left]  # noqa: E731
-        else:
-            margin = lambda r: -np.abs(r[left] - r[right])  # noqa: E731
-        if _collect_signals(node, []):
-            return lambda r: predicate(margin(r), strict)
-        # A predicate over constants only: broadcast it to the signals' shape.
-        return lambda r: predicate(np.full(r[0], margin(r), dtype=np.float64), strict)
+        if not _collect_signals(node, []):  # constants only: broadcast to the signals' shape
+            margin = _equality_margin if node.op == "==" else np.subtract
+            return lambda r: predicate(np.full(r[0], margin(r[a], r[b])), strict)
+        if node.op == "==":
+            return lambda r: predicate(_equality_margin(r[a], r[b]), strict)
+        if self.algebra.predicate_is_margin:  # skip a call on the hot path of classical
+            return lambda r: r[a] - r[b]
+        return lambda r: predicate(r[a] - r[b], strict)
 
     # -- expressions ---------------------------------------------------------------------------
     def expr_register(self, node: Expr) -> int:
@@ -256,9 +270,6 @@ class _Compiler:
         return self.emit(node, self.expr_step(node))
 
     def expr_step(self, node: Expr) -> Step:
-        if isinstance(node, Constant):
-            value = node.value
-            return lambda r: value
         if isinstance(node, Neg):
             a = self.expr_register(node.arg)
             return lambda r: np.negative(r[a])
@@ -332,6 +343,25 @@ class _Compiler:
         return step
 
 
+# Devirtualisation: where an algebra keeps the base implementation of an operator, its plan
+# calls the primitive (⊕, ⊗, the window kernel) directly. One Python frame less per node
+# matters on short partial signals, where per-call overhead is most of the cost.
+def _inherits(algebra: Algebra, method: str) -> bool:
+    return getattr(type(algebra), method) is getattr(Algebra, method)
+
+
+def _connective(algebra: Algebra, node_type: type) -> Callable[[Any, Any], Any]:
+    if node_type is And:
+        return algebra.otimes if _inherits(algebra, "conjunction") else algebra.conjunction
+    if node_type is Or:
+        return algebra.oplus if _inherits(algebra, "disjunction") else algebra.disjunction
+    return algebra.implication
+
+
+def _equality_margin(left: Any, right: Any) -> Any:
+    return -np.abs(left - right)
+
+
 def _check_finite(values: Any, node: Expr, vector: bool) -> None:
     array = np.asarray(values)
     if np.isfinite(array).all():
@@ -358,6 +388,20 @@ def _expressions(formula: Formula) -> list[Expr]:
     if isinstance(formula, Predicate):
         return [formula.left, formula.right]
     return [expr for child in formula.children() for expr in _expressions(child)]
+
+
+def _collect_constants(formula: Formula) -> list[Constant]:
+    found: list[Constant] = []
+
+    def visit(expr: Expr) -> None:
+        if isinstance(expr, Constant) and expr not in found:
+            found.append(expr)
+        for child in _children(expr):
+            visit(child)
+
+    for expr in _expressions(formula):
+        visit(expr)
+    return found
 
 
 def _collect_signals(node: Formula, names: list[str]) -> list[str]:

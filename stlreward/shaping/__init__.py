@@ -1,8 +1,38 @@
 """Shaping: rewards for learners from STL specs (partial signals, BHNR, delivery to learners).
 
+* :class:`BHNR`: the paper's reward vector of a partial signal (and its sliding variant).
+* :class:`SignalMap`: signal names to observation indices, slices or functions.
+* :class:`PartialSignalRecorder`: algorithm-agnostic delivery, one partial signal per
+  sub-environment, each step handed back once its reward is known.
+* Baselines on the same interface: :class:`EnvReward`, :class:`EpisodeRobustness` (TLTL),
+  :class:`PastWindowRobustness`.
+* :func:`scale_predicates` (the ``scales=`` option) and :mod:`~stlreward.shaping.termination`
+  (the ``terminal_reward=`` option).
+
 Depends on :mod:`stlreward.semantics` and :mod:`stlreward.logic`; imports no RL library.
 """
 
+from stlreward.shaping.baselines import (
+    CausalShaper,
+    EnvReward,
+    EpisodeRobustness,
+    PastWindowRobustness,
+)
 from stlreward.shaping.bhnr import BHNR
+from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, ShapedStep
+from stlreward.shaping.scales import scale_predicates
+from stlreward.shaping.signals import SignalMap, SignalSource
 
-__all__ = ["BHNR"]
+__all__ = [
+    "BHNR",
+    "CausalShaper",
+    "Delivery",
+    "EnvReward",
+    "EpisodeRobustness",
+    "PartialSignalRecorder",
+    "PastWindowRobustness",
+    "ShapedStep",
+    "SignalMap",
+    "SignalSource",
+    "scale_predicates",
+]

@@ -22,16 +22,24 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import FormulaError
+from stlreward.errors import FormulaError, MissingSignalError
 from stlreward.logic import Always, Eventually, Formula, parse
 from stlreward.semantics import Algebra, Plan, compile_formula
+from stlreward.shaping._compiled import PicklablePlan
+from stlreward.shaping.scales import scale_predicates
+from stlreward.shaping.termination import (
+    TerminalReward,
+    check_terminal_reward,
+    resolve_terminal_reward,
+)
 
 __all__ = ["BHNR"]
 
 
-class BHNR:
+class BHNR(PicklablePlan):
     """Rewards from the bounded horizon nominal robustness of partial signals.
 
     Args:
@@ -42,9 +50,25 @@ class BHNR:
             a window of φ lies wholly past the end of the partial signal (e.g. ``F[2,3]`` at its
             last two steps under classical semantics): there is no evidence either way, so the
             default is 0. Rewards handed to a learner are always finite.
+        terminal_reward: the reward of a step that terminates its episode (not of a time-limit
+            truncation), applied where rewards are delivered to a learner: ``"worst"`` (⊥, for
+            filtering 0: ending early is never better than continuing), a number, or None to
+            keep the BHNR reward. See :mod:`stlreward.shaping.termination`; under classical
+            semantics "worst" is undefined and delivery asks for a number.
+        scales: signal name to a positive scale; each predicate is divided by its signals' scale
+            (:func:`~stlreward.shaping.scale_predicates`), so variables on different scales
+            weigh alike under classical or smooth semantics.
 
     Raises:
-        FormulaError: the spec is not ``G φ`` / ``F φ`` with an unbounded outer operator.
+        FormulaError: the spec is not ``G φ`` / ``F φ`` with an unbounded outer operator, or a
+            scale is invalid.
+        ValueError: ``terminal_reward`` is not "worst", a finite number or None.
+
+    Example:
+        >>> import numpy as np, stlreward as sr
+        >>> shaper = sr.BHNR("G(abs(x) < 1)", semantics="classical", scales={"x": 2.0})
+        >>> [float(r) for r in shaper.rewards({"x": np.array([0.0, 1.0])})]
+        [0.5, 0.0]
     """
 
     def __init__(
@@ -54,6 +78,8 @@ class BHNR:
         dt: float = 1.0,
         *,
         nonfinite_reward: float = 0.0,
+        terminal_reward: TerminalReward = "worst",
+        scales: Mapping[str, float] | None = None,
     ) -> None:
         formula = parse(spec) if isinstance(spec, str) else spec
         if not isinstance(formula, Always | Eventually) or not formula.interval.is_unbounded:
@@ -63,9 +89,13 @@ class BHNR:
             )
         if not math.isfinite(nonfinite_reward):
             raise FormulaError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
+        if scales:
+            formula = scale_predicates(formula, scales)
         self.spec: Formula = formula
         self.phi: Formula = formula.arg
         self.nonfinite_reward = float(nonfinite_reward)
+        self.terminal_reward: TerminalReward = check_terminal_reward(terminal_reward)
+        self.scales: dict[str, float] = dict(scales or {})
         self.plan: Plan = compile_formula(self.phi, semantics, dt)
 
     @property
@@ -87,6 +117,61 @@ class BHNR:
         if not np.isfinite(values).all():
             values = np.where(np.isfinite(values), values, self.nonfinite_reward)
         return values
+
+    def sliding_rewards(
+        self, signal: Mapping[str, ArrayLike], length: int
+    ) -> NDArray[np.float64]:
+        """The sliding variant: ``r[t] = ρ(φ, x[t : t + length], t)`` for every step t.
+
+        Each step sees the ``length`` samples that follow it (itself included), cut at the end
+        of ``signal``, instead of the rest of a fixed slice.
+
+        Args:
+            signal: name to samples of shape ``(*batch, T)`` (vectors ``(*batch, T, k)``).
+            length: the window, τ_p steps.
+
+        Returns:
+            Array of shape ``(*batch, T)``.
+
+        Raises:
+            ValueError: ``length`` is not a positive integer.
+            MissingSignalError: a signal the spec reads is not given.
+
+        Note:
+            All windows of full length are one batched evaluation of shape
+            ``(*batch, T - length + 1, length)``; the last ``length - 1`` steps, whose windows
+            reach the end, share one more (their values at t only read ``x[t:]``).
+        """
+        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
+            raise ValueError(f"length must be a positive integer, received {length!r}")
+        arrays = {}
+        for name in self.signals:
+            if name not in signal:
+                raise MissingSignalError(f"the spec reads signal {name!r}, which was not given")
+            arrays[name] = np.asarray(signal[name], dtype=np.float64)
+        if not arrays:
+            return self.rewards(signal)
+        time_axis = {name: -2 if name in self.plan.vectors else -1 for name in arrays}
+        steps = next(a.shape[time_axis[n]] for n, a in arrays.items())
+        if steps <= length:
+            return self.rewards(arrays)
+        # shape: (*batch, T - length + 1, length[, k]) windows, with the window axis before k
+        windows = {
+            name: np.moveaxis(sliding_window_view(a, length, axis=time_axis[name]), -1,
+                              time_axis[name])  # fmt: skip
+            for name, a in arrays.items()
+        }
+        tail = np.arange(steps - length + 1, steps)
+        tails = {name: np.take(a, tail, axis=time_axis[name]) for name, a in arrays.items()}
+        return np.concatenate([self.rewards(windows)[..., 0], self.rewards(tails)], axis=-1)
+
+    def resolve_terminal_reward(self) -> float | None:
+        """The reward of a terminating step (None: its BHNR reward).
+
+        Raises:
+            SemanticsError: ``terminal_reward="worst"`` under semantics unbounded below.
+        """
+        return resolve_terminal_reward(self.terminal_reward, self.plan.algebra, repr(self))
 
     def __repr__(self) -> str:
         return f"BHNR('{self.spec}', semantics={self.plan.algebra.name}, dt={self.plan.dt:g})"

@@ -1,1 +1,23 @@
-"""Stable-Baselines3 integration (replay buffers, callbacks, learners)."""
+"""Stable-Baselines3 integration (replay and rollout buffers, callbacks, learners).
+
+Needs the ``rl`` extra: ``pip install 'stlreward[rl]'``.
+"""
+
+from stlreward.errors import DependencyNotInstalled
+
+try:
+    import stable_baselines3  # noqa: F401
+except ImportError as error:
+    raise DependencyNotInstalled(
+        "stlreward.integrations.sb3 needs Stable-Baselines3 (and torch, Gymnasium): "
+        "pip install 'stlreward[rl]'"
+    ) from error
+
+from stlreward.integrations.sb3.buffers import (  # noqa: E402
+    STLReplayBuffer,
+    STLRolloutBuffer,
+    STLRolloutCallback,
+)
+from stlreward.integrations.sb3.dqn import DoubleDQN  # noqa: E402
+
+__all__ = ["DoubleDQN", "STLReplayBuffer", "STLRolloutBuffer", "STLRolloutCallback"]

@@ -1,0 +1,406 @@
+"""Stable-Baselines3 buffers that hand learners BHNR reward vectors (or a baseline's rewards).
+
+Off-policy (DQN, SAC, TD3, QR-DQN)::
+
+    model = DQN("MlpPolicy", env, replay_buffer_class=STLReplayBuffer,
+                replay_buffer_kwargs=dict(shaper=shaper, signal_map={"x": 0, "theta": 2},
+                                          partial_length=15))
+
+On-policy (PPO, A2C): the rollout buffer relabels rewards before advantages are computed, and
+a callback feeds it what ``RolloutBuffer.add`` never sees (the next observation, the terminal
+observation, the infos)::
+
+    model = PPO("MlpPolicy", env, rollout_buffer_class=STLRolloutBuffer,
+                rollout_buffer_kwargs=dict(shaper=shaper, signal_map=..., partial_length=100))
+    model.learn(100_000, callback=STLRolloutCallback())
+
+Both deliver exactly what :class:`~stlreward.shaping.PartialSignalRecorder` delivers: a step's
+sample is the state its action reached (SB3's ``next_obs``, the real terminal observation at an
+episode's end); slices of ``partial_length`` steps end early at episode ends; terminated and
+truncated steps stay distinct (truncations keep bootstrapping); the shaper's
+``terminal_reward`` applies to terminating steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from numpy.typing import NDArray
+from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+from stlreward.shaping import PartialSignalRecorder, SignalMap, SignalSource
+from stlreward.shaping.recorder import Delivery, Shaper
+
+__all__ = ["STLReplayBuffer", "STLRolloutBuffer", "STLRolloutCallback"]
+
+
+class STLReplayBuffer(ReplayBuffer):
+    """A replay buffer whose transitions carry a shaper's rewards and are sampled once complete.
+
+    Each added transition first holds a NaN reward and is never sampled; when its partial
+    signal is complete (``partial_length`` steps, or its episode's end) every transition of the
+    slice gets its own BHNR reward. The constructor keeps the signature
+    ``OffPolicyAlgorithm._setup_model`` calls; the options come through
+    ``replay_buffer_kwargs``.
+
+    Args:
+        buffer_size, observation_space, action_space, device, n_envs, optimize_memory_usage,
+            handle_timeout_termination: as for SB3's ``ReplayBuffer``.
+        shaper: a :class:`~stlreward.shaping.BHNR` or a baseline of
+            :mod:`stlreward.shaping.baselines`.
+        signal_map: signal names to observation indices, slices or ``f(obs, infos)`` (``infos``
+            is SB3's list of per-env info dicts).
+        partial_length: τ_p, the steps of a partial signal (BHNR only).
+        sliding: the sliding variant of BHNR.
+
+    Raises:
+        ValueError: the buffer (per env) holds fewer than ``partial_length`` steps, or a
+            recorder option is invalid (see :class:`~stlreward.shaping.PartialSignalRecorder`).
+
+    Note:
+        * A slice also ends where an environment's observations jump (the observation of a
+          step is not the previous next observation, as when a new ``learn()`` resets the
+          environment): its open transitions are rewarded then, as at a truncation.
+        * Sampled rewards are not normalised by a ``VecNormalize`` env: its statistics
+          describe the environment's rewards, not the shaper's.
+        * Sampling draws from NumPy's global generator, as SB3's buffers do, so
+          ``model.set_random_seed`` keeps runs reproducible.
+
+    Example:
+        >>> import stlreward as sr
+        >>> from stable_baselines3 import DQN
+        >>> shaper = sr.BHNR("G(F(abs(x_dot) < 0.01) & abs(theta) < 2 deg & abs(x) < 0.5)",
+        ...                  dt=0.02)
+        >>> model = DQN("MlpPolicy", "CartPole-v1", learning_starts=50, buffer_size=1000,
+        ...             policy_kwargs=dict(net_arch=[16]), replay_buffer_class=STLReplayBuffer,
+        ...             replay_buffer_kwargs=dict(shaper=shaper, partial_length=15,
+        ...                 signal_map={"x": 0, "x_dot": 1, "theta": 2}))
+        >>> model = model.learn(100)
+        >>> model.replay_buffer.size() == 100 and bool((model.replay_buffer.pending <= 14).all())
+        True
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        *,
+        shaper: Shaper,
+        signal_map: SignalMap | Mapping[str, SignalSource] | None = None,
+        partial_length: int | None = None,
+        sliding: bool = False,
+    ) -> None:
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=optimize_memory_usage,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+        self.recorder = PartialSignalRecorder(
+            shaper, signal_map, n_envs, partial_length=partial_length, sliding=sliding
+        )
+        if self.buffer_size <= self.recorder.max_delay:
+            raise ValueError(
+                f"the replay buffer holds {self.buffer_size} steps per env, fewer than a "
+                f"partial signal ({self.recorder.max_delay + 1}); raise buffer_size"
+            )
+        self.complete = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self._last_next_obs: NDArray[Any] | None = None
+        self._last_done = np.ones(self.n_envs, dtype=bool)
+
+    @property
+    def pending(self) -> NDArray[np.intp]:
+        """Transitions per env whose partial signal is still open: shape ``(n_envs,)``."""
+        return self.recorder.pending
+
+    def add(
+        self,
+        obs: NDArray[Any],
+        next_obs: NDArray[Any],
+        action: NDArray[Any],
+        reward: NDArray[Any],
+        done: NDArray[Any],
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Store a transition per env (as SB3 does), then reward the slices it completes."""
+        row = self.pos
+        self._cut_jumps(obs)
+        super().add(obs, next_obs, action, reward, done, infos)
+        self.rewards[row] = np.nan  # a placeholder that shows if it is ever learned from
+        self.complete[row] = False
+        terminated, truncated = _terminations(done, infos)
+        self._store(
+            self.recorder.add(
+                next_obs, terminated, truncated, infos, env_rewards=reward, payloads=row
+            )
+        )
+        if self.optimize_memory_usage:
+            # The next row's observation slot now holds this step's next observation.
+            self.complete[self.pos] = False
+        self._last_next_obs = np.array(next_obs)
+        self._last_done = np.asarray(done, dtype=bool).reshape(-1)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """A uniform batch of complete transitions.
+
+        Raises:
+            ValueError: no transition is complete yet (set ``learning_starts`` to at least
+                ``partial_length``).
+        """
+        rows, envs = self._complete_indices(batch_size)
+        return self._get_samples(rows, env, env_indices=envs)
+
+    def _get_samples(
+        self,
+        batch_inds: NDArray[np.intp],
+        env: VecNormalize | None = None,
+        env_indices: NDArray[np.intp] | None = None,
+    ) -> ReplayBufferSamples:
+        # SB3's _get_samples draws the env of each row itself; ours must pick complete pairs.
+        if env_indices is None:
+            env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        if self.optimize_memory_usage:
+            next_obs = self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :]
+        else:
+            next_obs = self.next_observations[batch_inds, env_indices, :]
+        dones = self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
+            self.actions[batch_inds, env_indices, :],
+            self._normalize_obs(next_obs, env),
+            dones.reshape(-1, 1),
+            self.rewards[batch_inds, env_indices].reshape(-1, 1),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))  # type: ignore[arg-type]
+
+    def reset(self) -> None:
+        """Empty the buffer and forget every partial signal."""
+        super().reset()
+        self.complete[:] = False
+        self.recorder.reset()
+        self._last_next_obs = None
+        self._last_done[:] = True
+
+    def _complete_indices(self, batch_size: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        upper = self.buffer_size if self.full else self.pos
+        rows = np.random.randint(0, upper, size=batch_size)
+        envs = np.random.randint(0, self.n_envs, size=batch_size)
+        # Open transitions are at most the newest partial_length - 1 rows per env, so
+        # redrawing them (rejection sampling keeps the draw uniform) rarely takes long ...
+        for _ in range(4):
+            redo = ~self.complete[rows, envs]
+            if not redo.any():
+                return rows, envs
+            rows[redo] = np.random.randint(0, upper, size=int(redo.sum()))
+            envs[redo] = np.random.randint(0, self.n_envs, size=int(redo.sum()))
+        # ... except early on, when they can be most of the buffer: draw among complete ones.
+        flat = np.flatnonzero(self.complete[:upper])
+        if flat.size == 0:
+            raise ValueError(
+                f"no transition of the {upper * self.n_envs} stored has a complete partial "
+                f"signal yet; start learning later (learning_starts >= "
+                f"{self.recorder.max_delay + 1})"
+            )
+        rows, envs = np.divmod(flat[np.random.randint(0, flat.size, size=batch_size)], self.n_envs)
+        return rows, envs
+
+    def _cut_jumps(self, obs: NDArray[Any]) -> None:
+        if self._last_next_obs is None:
+            return
+        changed = (np.asarray(obs) != self._last_next_obs).reshape(self.n_envs, -1).any(axis=1)
+        jumped = np.flatnonzero(changed & ~self._last_done)
+        if jumped.size:
+            self._store(self.recorder.flush(jumped, end_episodes=True))
+
+    def _store(self, delivery: Delivery) -> None:
+        if len(delivery):
+            rows = delivery.payloads.astype(np.intp)
+            self.rewards[rows, delivery.envs] = delivery.rewards
+            self.complete[rows, delivery.envs] = True
+
+
+class STLRolloutBuffer(RolloutBuffer):
+    """A rollout buffer whose rewards are a shaper's, relabelled before GAE.
+
+    Needs :class:`STLRolloutCallback` in ``learn(callback=...)``: ``RolloutBuffer.add`` never
+    sees the next observation or the infos, so the callback records each step (at
+    ``on_step``, which SB3 calls between ``env.step`` and ``add``).
+
+    At ``compute_returns_and_advantage`` every step gets its reward: slices end at episode ends
+    and **at the end of the rollout** (a slice still open there is rewarded as a shorter
+    partial signal, since advantages cannot wait for the next rollout; slices restart with
+    each rollout, so a ``partial_length`` dividing ``n_steps`` keeps them full length, as the
+    paper's PPO does with 100 and 100). SB3 adds ``gamma * V(terminal_obs)`` to the reward of
+    truncated steps; that term is kept on top of the shaped reward.
+
+    Args:
+        buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs: as for
+            SB3's ``RolloutBuffer``.
+        shaper, signal_map, partial_length, sliding: as for :class:`STLReplayBuffer`.
+
+    Example:
+        >>> import stlreward as sr
+        >>> from stable_baselines3 import PPO
+        >>> shaper = sr.BHNR("G(abs(theta) < 2 deg & abs(x) < 0.5)", dt=0.02)
+        >>> model = PPO("MlpPolicy", "CartPole-v1", n_steps=32, batch_size=32, n_epochs=1,
+        ...             policy_kwargs=dict(net_arch=[16]), rollout_buffer_class=STLRolloutBuffer,
+        ...             rollout_buffer_kwargs=dict(shaper=shaper, partial_length=16,
+        ...                                        signal_map={"x": 0, "theta": 2}))
+        >>> model = model.learn(64, callback=STLRolloutCallback())
+        >>> bool(((0 <= model.rollout_buffer.shaped_rewards) & (model.rollout_buffer.shaped_rewards <= 1)).all())
+        True
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gae_lambda: float = 1,
+        gamma: float = 0.99,
+        n_envs: int = 1,
+        *,
+        shaper: Shaper,
+        signal_map: SignalMap | Mapping[str, SignalSource] | None = None,
+        partial_length: int | None = None,
+        sliding: bool = False,
+    ) -> None:
+        # Built first: RolloutBuffer.__init__ calls reset().
+        self.recorder = PartialSignalRecorder(
+            shaper, signal_map, n_envs, partial_length=partial_length, sliding=sliding
+        )
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device=device,
+            gae_lambda=gae_lambda,
+            gamma=gamma,
+            n_envs=n_envs,
+        )
+
+    def reset(self) -> None:
+        super().reset()
+        self.env_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        self.shaped_rewards = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float32)
+        self.recorded = 0
+
+    def record(
+        self,
+        next_obs: NDArray[Any],
+        rewards: NDArray[Any],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Record the step about to be added (called by :class:`STLRolloutCallback`).
+
+        Args:
+            next_obs: the states the actions reached (terminal observations at episode ends).
+            rewards: the environment's rewards, before SB3 adds any bootstrap.
+            terminated, truncated: ``(n_envs,)`` how each step ended its episode, if it did.
+            infos: SB3's per-env info dicts, for the signal map's functions.
+        """
+        if self.recorded != self.pos:
+            raise RuntimeError(
+                f"STLRolloutBuffer recorded {self.recorded} steps but holds {self.pos}: call "
+                "record() once per step, before add() (STLRolloutCallback does)"
+            )
+        self.env_rewards[self.pos] = rewards
+        self._store(
+            self.recorder.add(
+                next_obs, terminated, truncated, infos, env_rewards=rewards, payloads=self.pos
+            )
+        )
+        self.recorded += 1
+
+    def compute_returns_and_advantage(self, last_values: th.Tensor, dones: NDArray[Any]) -> None:
+        """Reward every step of the rollout (closing open slices), then SB3's GAE.
+
+        Raises:
+            RuntimeError: steps were added without being recorded (no STLRolloutCallback).
+        """
+        if self.recorded != self.buffer_size:
+            raise RuntimeError(
+                f"STLRolloutBuffer recorded {self.recorded} of {self.buffer_size} steps: pass "
+                "callback=STLRolloutCallback() to learn()"
+            )
+        self._store(self.recorder.flush())
+        # collect_rollouts added gamma * V(terminal_obs) to truncated steps' rewards: keep it.
+        self.rewards = self.shaped_rewards + (self.rewards - self.env_rewards)
+        super().compute_returns_and_advantage(last_values, dones)
+
+    def _store(self, delivery: Delivery) -> None:
+        if len(delivery):
+            self.shaped_rewards[delivery.payloads.astype(np.intp), delivery.envs] = (
+                delivery.rewards
+            )
+
+
+class STLRolloutCallback(BaseCallback):
+    """Feeds :class:`STLRolloutBuffer` each step's next observation, rewards, ends and infos.
+
+    Pass it to ``learn(callback=...)`` of an on-policy model built with
+    ``rollout_buffer_class=STLRolloutBuffer``. Each ``learn()`` starts new partial signals and
+    episode histories (it may reset the environment).
+
+    Raises:
+        TypeError: the model's rollout buffer is not an STLRolloutBuffer.
+    """
+
+    def _init_callback(self) -> None:
+        buffer = getattr(self.model, "rollout_buffer", None)
+        if not isinstance(buffer, STLRolloutBuffer):
+            raise TypeError(
+                "STLRolloutCallback needs a model built with "
+                f"rollout_buffer_class=STLRolloutBuffer, received {type(buffer).__name__}"
+            )
+        self.buffer = buffer
+
+    def _on_training_start(self) -> None:
+        self.buffer.recorder.flush(end_episodes=True)
+
+    def _on_step(self) -> bool:
+        self.buffer.record(*self._transition())
+        return True
+
+    def _transition(
+        self,
+    ) -> tuple[NDArray[Any], NDArray[Any], NDArray[np.bool_], NDArray[np.bool_], list[dict[str, Any]]]:
+        # Reads OnPolicyAlgorithm.collect_rollouts' locals: new_obs, rewards (still without the
+        # truncation bootstrap: on_step runs before it is added), dones and infos.
+        new_obs, rewards = self.locals["new_obs"], self.locals["rewards"]
+        dones, infos = self.locals["dones"], self.locals["infos"]
+        normalizer = self.model.get_vec_normalize_env()
+        next_obs = np.array(new_obs if normalizer is None else normalizer.get_original_obs())
+        for i in np.flatnonzero(dones):
+            terminal = infos[i].get("terminal_observation")
+            if terminal is not None:
+                next_obs[i] = terminal if normalizer is None else normalizer.unnormalize_obs(terminal)
+        terminated, truncated = _terminations(dones, infos)
+        return next_obs, np.array(rewards, dtype=np.float32), terminated, truncated, infos
+
+
+def _terminations(
+    dones: NDArray[Any], infos: list[dict[str, Any]]
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Split SB3's ``dones`` into terminations and truncations (``TimeLimit.truncated``)."""
+    done = np.asarray(dones, dtype=bool).reshape(-1)
+    truncated = done & np.array([info.get("TimeLimit.truncated", False) for info in infos])
+    return done & ~truncated, truncated

@@ -1,0 +1,218 @@
+"""Baseline rewards on the same delivery interfaces as BHNR, so experiments can swap them.
+
+Each baseline's reward at step t reads only samples up to t, so it is delivered as soon as the
+step arrives (no partial signal to wait for):
+
+* :class:`EnvReward`: the environment's own reward.
+* :class:`EpisodeRobustness`: the robustness of the whole episode, given at its last step and 0
+  before (TLTL: Li, Vasile & Belta, "Reinforcement learning with temporal logic rewards").
+* :class:`PastWindowRobustness`: the robustness of the last w steps, ``ρ(spec, x[t-w+1 : t+1])``
+  at the window's start: the one number per step that public re-implementations hand out.
+
+Pass any of them as ``shaper=`` wherever a :class:`~stlreward.shaping.BHNR` goes
+(:class:`~stlreward.shaping.PartialSignalRecorder`, the SB3 buffers); ``partial_length`` is then
+ignored.
+
+Example:
+    >>> import numpy as np
+    >>> from stlreward.shaping import PastWindowRobustness, PartialSignalRecorder
+    >>> shaper = PastWindowRobustness("G(x > 0)", window=2, semantics="classical",
+    ...                               terminal_reward=None)
+    >>> recorder = PartialSignalRecorder(shaper, {"x": 0}, num_envs=1)
+    >>> [float(recorder.add(np.array([[x]]), [False], [False]).rewards[0]) for x in (3, 1, 2)]
+    [3.0, 1.0, 1.0]
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlreward.logic import Formula, parse
+from stlreward.semantics import Algebra, Plan, compile_formula
+from stlreward.shaping._compiled import PicklablePlan
+from stlreward.shaping._history import History, Labels, by_length
+from stlreward.shaping.scales import scale_predicates
+from stlreward.shaping.termination import (
+    TerminalReward,
+    check_terminal_reward,
+    resolve_terminal_reward,
+)
+
+__all__ = ["CausalShaper", "EnvReward", "EpisodeRobustness", "PastWindowRobustness"]
+
+
+class CausalShaper(ABC):
+    """A reward whose value at step t reads samples up to t: rewarded on arrival.
+
+    Subclasses set :attr:`signals`, :attr:`memory` and :attr:`terminal_reward` and implement
+    :meth:`label`, which rewards each sub-environment's newest step.
+    """
+
+    signals: tuple[str, ...] = ()
+    memory: int | None = 1
+    """Samples of the current episode the reward reads, up to t (None: the whole episode)."""
+    terminal_reward: TerminalReward = None
+    max_delay = 0
+    needs_env_rewards = False
+
+    @abstractmethod
+    def label(self, history: History) -> Labels:
+        """Rewards of the newest step of each sub-environment that has one open."""
+
+    def resolve_terminal_reward(self) -> float | None:
+        """The reward of a terminating step (None: the shaper's own reward).
+
+        Raises:
+            SemanticsError: ``terminal_reward="worst"`` for rewards unbounded below.
+        """
+        plan: Plan | None = getattr(self, "plan", None)
+        algebra = None if plan is None else plan.algebra
+        return resolve_terminal_reward(self.terminal_reward, algebra, repr(self))
+
+
+class EnvReward(CausalShaper):
+    """The environment's own reward, delivered unchanged (the vanilla arm of an experiment).
+
+    Args:
+        terminal_reward: see :mod:`stlreward.shaping.termination`; None keeps the env's reward.
+
+    Example:
+        >>> import numpy as np
+        >>> from stlreward.shaping import EnvReward, PartialSignalRecorder
+        >>> recorder = PartialSignalRecorder(EnvReward(), None, num_envs=2)
+        >>> recorder.add(np.zeros((2, 4)), [False, True], [False, False],
+        ...              env_rewards=[1.0, -10.0]).rewards.tolist()
+        [1.0, -10.0]
+    """
+
+    needs_env_rewards = True
+
+    def __init__(self, *, terminal_reward: TerminalReward = None) -> None:
+        self.terminal_reward = check_terminal_reward(terminal_reward)
+
+    def label(self, history: History) -> Labels:
+        envs = np.flatnonzero(history.open)
+        if envs.size:
+            yield envs, history.newest_env_rewards(envs)[:, None]
+
+    def __repr__(self) -> str:
+        return "EnvReward()"
+
+
+class _SpecShaper(PicklablePlan, CausalShaper):
+    """Shared by the baselines that evaluate a whole spec on a window of past samples."""
+
+    def __init__(
+        self,
+        spec: str | Formula,
+        semantics: str | Algebra,
+        dt: float,
+        nonfinite_reward: float,
+        terminal_reward: TerminalReward,
+        scales: Mapping[str, float] | None,
+    ) -> None:
+        formula = parse(spec) if isinstance(spec, str) else spec
+        if scales:
+            formula = scale_predicates(formula, scales)
+        if not np.isfinite(nonfinite_reward):
+            raise ValueError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
+        self.spec: Formula = formula
+        self.nonfinite_reward = float(nonfinite_reward)
+        self.terminal_reward = check_terminal_reward(terminal_reward)
+        self.plan: Plan = compile_formula(formula, semantics, dt)
+        self.signals = self.plan.signals
+
+    def robustness_at_start(self, history: History, envs: NDArray[np.intp]) -> Labels:
+        """``ρ(spec, window, 0)`` over each of ``envs``' episode samples held, one per env."""
+        for length, group in by_length(envs, history.length[envs]):
+            values = self.plan(history.window(group, length))[:, :1]
+            yield group, np.where(np.isfinite(values), values, self.nonfinite_reward)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}('{self.spec}', semantics={self.plan.algebra.name})"
+
+
+class EpisodeRobustness(_SpecShaper):
+    """TLTL's episodic reward: 0 at every step, ``ρ(spec, episode, 0)`` at the episode's last.
+
+    The last step is the one that terminates or truncates the episode; an episode cut short
+    otherwise (a new ``learn()`` call resetting the environment) earns nothing.
+
+    Args:
+        spec: any formula (text or Formula), evaluated on the whole episode at its first step.
+        semantics, dt, scales: as for :class:`~stlreward.shaping.BHNR`.
+        nonfinite_reward: substituted where the robustness is ±∞.
+        terminal_reward: None (default) keeps the episode's robustness at a terminating step.
+
+    Example:
+        >>> import numpy as np
+        >>> from stlreward.shaping import EpisodeRobustness, PartialSignalRecorder
+        >>> recorder = PartialSignalRecorder(EpisodeRobustness("G(x > 0)", "classical"),
+        ...                                  {"x": 0}, num_envs=1)
+        >>> [float(recorder.add(np.array([[x]]), [x == 2], [False]).rewards[0]) for x in (3, 1, 2)]
+        [0.0, 0.0, 1.0]
+    """
+
+    memory = None
+
+    def __init__(
+        self,
+        spec: str | Formula,
+        semantics: str | Algebra = "classical",
+        dt: float = 1.0,
+        *,
+        nonfinite_reward: float = 0.0,
+        terminal_reward: TerminalReward = None,
+        scales: Mapping[str, float] | None = None,
+    ) -> None:
+        super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
+
+    def label(self, history: History) -> Labels:
+        arrived = history.open > 0
+        running = np.flatnonzero(arrived & ~history.episode_end)
+        if running.size:
+            yield running, np.zeros((running.size, 1))
+        yield from self.robustness_at_start(
+            history, np.flatnonzero(arrived & history.episode_end)
+        )
+
+
+class PastWindowRobustness(_SpecShaper):
+    """The robustness of the last ``window`` steps: ``r[t] = ρ(spec, x[t-w+1 : t+1])`` at its start.
+
+    The window is cut at the episode's start. This is the reward of public re-implementations:
+    one number per step, describing a window in the past, never relabelling earlier steps.
+
+    Args:
+        spec: any formula (text or Formula), usually the whole ``G φ``.
+        window: w, in steps.
+        semantics, dt, scales, nonfinite_reward: as for :class:`~stlreward.shaping.BHNR`.
+        terminal_reward: as for BHNR (default ``"worst"``), so that a comparison treats
+            termination alike in both arms.
+
+    Raises:
+        ValueError: ``window`` is not a positive integer.
+    """
+
+    def __init__(
+        self,
+        spec: str | Formula,
+        window: int,
+        semantics: str | Algebra = "filtering",
+        dt: float = 1.0,
+        *,
+        nonfinite_reward: float = 0.0,
+        terminal_reward: TerminalReward = "worst",
+        scales: Mapping[str, float] | None = None,
+    ) -> None:
+        if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+            raise ValueError(f"window must be a positive number of steps, received {window!r}")
+        super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
+        self.memory = window
+
+    def label(self, history: History) -> Labels:
+        yield from self.robustness_at_start(history, np.flatnonzero(history.open))

@@ -1,0 +1,180 @@
+"""Tests of :class:`stlreward.shaping.PartialSignalRecorder` against a naive oracle."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import stlreward as sr
+from stlreward.errors import MissingSignalError, SemanticsError, SignalShapeError
+from stlreward.shaping import EnvReward, PartialSignalRecorder
+from tests.shaping.utils import AT_CUT, delivery_steps, segment_rewards
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = "G(F[0,2](x > 0) & (y < 1))"
+N_ENVS = 3
+
+
+def _random_stream(seed: int, events: int = 80) -> list[tuple]:
+    """Steps (samples, terminated, truncated, active) with random episode ends, skipped
+    sub-envs and flushes of random sub-envs."""
+    rng = np.random.default_rng(seed)
+    stream: list[tuple] = []
+    for _ in range(events):
+        if rng.random() < 0.08:
+            stream.append(("flush", np.flatnonzero(rng.random(N_ENVS) < 0.5)))
+            continue
+        ends = rng.random(N_ENVS)
+        stream.append((
+            "step",
+            rng.normal(0.3, 1.0, size=(N_ENVS, 2)).round(1),
+            ends < 0.06,
+            (ends >= 0.06) & (ends < 0.12),
+            rng.random(N_ENVS) < 0.9,
+        ))  # fmt: skip
+    return stream
+
+
+def _oracle(shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool,
+            terminal: float | None) -> dict[int, dict[tuple[int, int], float]]:  # fmt: skip
+    """Event index -> {(env, step index): reward} delivered at that event, by plain loops."""
+    expected: dict[int, dict[tuple[int, int], float]] = {i: {} for i in range(len(stream))}
+    for env in range(N_ENVS):
+        run: list[tuple[int, int, np.ndarray, bool]] = []  # (event, step index, sample, term)
+        count = 0
+
+        def close(cut_event: int | None) -> None:
+            if not run:
+                return
+            samples = np.array([sample for _, _, sample, _ in run])
+            signals = {"x": samples[:, 0], "y": samples[:, 1]}
+            rewards = segment_rewards(shaper, signals, length, sliding)
+            for (event, index, _, term), reward, due in zip(
+                run, rewards, delivery_steps(len(run), length, sliding), strict=True
+            ):
+                at = run[due][0] if due != AT_CUT else cut_event
+                if at is not None:
+                    expected[at][(env, index)] = terminal if (term and terminal is not None) else reward
+            run.clear()
+
+        for event, item in enumerate(stream):
+            if item[0] == "flush":
+                if env in item[1]:
+                    close(event)
+                continue
+            _, samples, terminated, truncated, active = item
+            if not active[env]:
+                continue
+            run.append((event, count, samples[env], bool(terminated[env])))
+            count += 1
+            if terminated[env] or truncated[env]:
+                close(event)
+        close(None)  # still open at the end: pending, never delivered
+    return expected
+
+
+@pytest.mark.parametrize("sliding", [False, True])
+@pytest.mark.parametrize(("semantics", "terminal"), [("classical", -2.0), ("filtering", "worst")])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_recorder_delivers_what_the_naive_oracle_delivers(sliding, semantics, terminal, seed):
+    length = 4
+    shaper = sr.BHNR(SPEC, semantics, terminal_reward=terminal)
+    recorder = PartialSignalRecorder(shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length,
+                                     sliding=sliding)  # fmt: skip
+    stream = _random_stream(seed)
+    expected = _oracle(shaper, stream, length, sliding, 0.0 if terminal == "worst" else terminal)
+    for event, item in enumerate(stream):
+        if item[0] == "flush":
+            delivery = recorder.flush(item[1])
+        else:
+            _, samples, terminated, truncated, active = item
+            delivery = recorder.add(samples, terminated, truncated, active=active)
+        got = {(step.env, step.payload): step.reward for step in delivery}
+        assert got.keys() == expected[event].keys(), f"event {event}"
+        for key, reward in got.items():
+            np.testing.assert_allclose(reward, expected[event][key], rtol=1e-12, err_msg=str(key))
+
+
+def test_flags_are_delivered_apart_and_only_termination_is_replaced():
+    shaper = sr.BHNR("G(x < 1)", "classical", terminal_reward=-5.0)
+    recorder = PartialSignalRecorder(shaper, {"x": 0}, 2, partial_length=10)
+    recorder.add(np.array([[0.0], [0.0]]), [False, False], [False, False])
+    delivery = recorder.add(np.array([[0.5], [0.5]]), [True, False], [False, True])
+    steps = sorted(delivery)
+    assert [(s.env, s.payload, s.reward, s.terminated, s.truncated) for s in steps] == [
+        (0, 0, 0.5, False, False),  # ρ(x < 1) on [0, 0.5] at 0: min(1, 0.5)
+        (0, 1, -5.0, True, False),  # terminated: the terminal reward
+        (1, 0, 0.5, False, False),
+        (1, 1, 0.5, False, True),  # truncated: keeps its reward
+    ]
+
+
+def test_payloads_come_back_with_their_steps():
+    recorder = PartialSignalRecorder(sr.BHNR("G(x < 1)"), {"x": 0}, 2, partial_length=2)
+    recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads=[("a", 0), ("b", 0)])
+    delivery = recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads="same")
+    assert [(step.env, step.payload) for step in delivery] == [
+        (0, ("a", 0)), (0, "same"), (1, ("b", 0)), (1, "same")
+    ]  # fmt: skip
+
+
+def test_an_episode_longer_than_the_history_grows_it():
+    shaper = sr.EpisodeRobustness("G(x > 0)", "classical")
+    recorder = PartialSignalRecorder(shaper, {"x": 0}, 1)
+    xs = np.arange(1.0, 200.0)
+    for x in xs[:-1]:
+        assert recorder.add(np.array([[x]]), [False], [False]).rewards.tolist() == [0.0]
+    assert recorder.add(np.array([[xs[-1]]]), [False], [True]).rewards.tolist() == [1.0]
+
+
+def test_pending_counts_open_steps():
+    recorder = PartialSignalRecorder(sr.BHNR("G(x < 1)"), {"x": 0}, 2, partial_length=3)
+    recorder.add(np.zeros((2, 1)), [False, False], [False, False])
+    recorder.add(np.zeros((2, 1)), [False, False], [False, False], active=[True, False])
+    assert recorder.pending.tolist() == [2, 1]
+    assert recorder.max_delay == 2
+    assert len(recorder.flush()) == 3
+    assert recorder.pending.tolist() == [0, 0]
+
+
+def test_option_errors_name_the_problem():
+    shaper = sr.BHNR("G(x < 1)")
+    with pytest.raises(ValueError, match=r"needs partial_length.*received None"):
+        PartialSignalRecorder(shaper, {"x": 0})
+    with pytest.raises(ValueError, match="received 0"):
+        PartialSignalRecorder(shaper, {"x": 0}, partial_length=0)
+    with pytest.raises(ValueError, match="num_envs must be a positive integer, received 0"):
+        PartialSignalRecorder(shaper, {"x": 0}, 0, partial_length=3)
+    with pytest.raises(ValueError, match="sliding=True is a BHNR option"):
+        PartialSignalRecorder(EnvReward(), None, sliding=True)
+    with pytest.raises(TypeError, match="received str"):
+        PartialSignalRecorder("G(x < 1)", {"x": 0}, partial_length=3)  # type: ignore[arg-type]
+    with pytest.raises(MissingSignalError, match=r"signal 'x'.*it maps: 'y'"):
+        PartialSignalRecorder(shaper, {"y": 0}, partial_length=3)
+    with pytest.raises(SemanticsError, match="classical semantics has ⊥ = -inf"):
+        PartialSignalRecorder(sr.BHNR("G(x < 1)", "classical"), {"x": 0}, partial_length=3)
+
+
+def test_input_errors_name_the_problem():
+    recorder = PartialSignalRecorder(sr.BHNR("G(x < 1)"), {"x": 0}, 2, partial_length=3)
+    with pytest.raises(ValueError, match=r"terminated needs one entry .*num_envs=2.*shape \(3,\)"):
+        recorder.add(np.zeros((2, 1)), [False] * 3, [False, False])
+    with pytest.raises(SignalShapeError, match=r"signal 'x' has shape \(3,\)"):
+        recorder.add(np.zeros((3, 1)), [False, False], [False, False])
+    with pytest.raises(ValueError, match="payloads needs one entry .* received 3"):
+        recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads=[1, 2, 3])
+    with pytest.raises(ValueError, match="EnvReward.* needs env_rewards"):
+        PartialSignalRecorder(EnvReward(), None, 2).add(np.zeros((2, 1)), [0, 0], [0, 0])
+
+
+def test_custom_training_loop_example_runs():
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "custom_training_loop.py"), "--steps", "150"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "delivered" in result.stdout
