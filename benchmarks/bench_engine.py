@@ -71,27 +71,36 @@ def main() -> None:
     )  # same numbers before comparing times
     t_rtamt = best_time(lambda: evaluate(long_theirs), 1, rounds)
     t_ours = best_time(lambda: sr.robustness(SPEC, long_ours), 20, rounds)
-    print(f"1. 10,000 samples:  rtamt {t_rtamt * 1e3:8.2f} ms   stlreward {t_ours * 1e3:8.3f} ms   "
-          f"ratio {t_rtamt / t_ours:7.1f}x  (target >= 100x)")
+    print(
+        f"1. 10,000 samples:  rtamt {t_rtamt * 1e3:8.2f} ms   stlreward {t_ours * 1e3:8.3f} ms   "
+        f"ratio {t_rtamt / t_ours:7.1f}x  (target >= 100x)"
+    )
 
     short_ours, short_theirs = trace(15, seed=1)
     t_rtamt = best_time(lambda: evaluate(short_theirs), 300, rounds)
     t_call = best_time(lambda: sr.robustness(SPEC, short_ours), 3000, rounds)
     t_plan = best_time(lambda: plan(short_ours), 3000, rounds)
-    print(f"2. 15-step partial: rtamt {t_rtamt * 1e6:8.1f} us   sr.robustness {t_call * 1e6:6.1f} us "
-          f"ratio {t_rtamt / t_call:5.1f}x;  compiled plan {t_plan * 1e6:6.1f} us ratio "
-          f"{t_rtamt / t_plan:5.1f}x  (target >= 10x)")
+    print(
+        f"2. 15-step partial: rtamt {t_rtamt * 1e6:8.1f} us   sr.robustness {t_call * 1e6:6.1f} us "
+        f"ratio {t_rtamt / t_call:5.1f}x;  compiled plan {t_plan * 1e6:6.1f} us ratio "
+        f"{t_rtamt / t_plan:5.1f}x  (target >= 10x)"
+    )
     batch = {k: np.tile(v, (256, 1)) for k, v in short_ours.items()}
     t_batch = best_time(lambda: plan(batch), 200, rounds) / 256
-    print(f"   (256 partial signals in one batched call: {t_batch * 1e6:.2f} us each, "
-          f"ratio {t_rtamt / t_batch:.0f}x)")
+    print(
+        f"   (256 partial signals in one batched call: {t_batch * 1e6:.2f} us each, "
+        f"ratio {t_rtamt / t_batch:.0f}x)"
+    )
 
     t_narrow = best_time(lambda: sr.robustness(SPEC, long_ours), 20, rounds)
     t_wide = best_time(lambda: sr.robustness(WIDE, long_ours), 20, rounds)
     evaluate_wide = rtamt_monitor(WIDE)
     t_rtamt_wide = best_time(lambda: evaluate_wide(long_theirs), 1, 1)
-    print(f"3. window width:    stlreward [0:10] {t_narrow * 1e3:.3f} ms, [0:1000] {t_wide * 1e3:.3f} ms  "
-          f"ratio {t_wide / t_narrow:5.2f}  (target <= 2);  rtamt [0:1000] {t_rtamt_wide * 1e3:.0f} ms")
+    print(
+        f"3. window width:    stlreward [0:10] {t_narrow * 1e3:.3f} ms, "
+        f"[0:1000] {t_wide * 1e3:.3f} ms  ratio {t_wide / t_narrow:5.2f}  (target <= 2);  "
+        f"rtamt [0:1000] {t_rtamt_wide * 1e3:.0f} ms"
+    )
 
 
 if __name__ == "__main__":

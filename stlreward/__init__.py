@@ -31,7 +31,6 @@ from stlreward.logic import (
     signals,
     until,
 )
-from stlreward.shaping import BHNR
 from stlreward.semantics import (
     CLASSICAL,
     FILTERING,
@@ -42,6 +41,7 @@ from stlreward.semantics import (
     compile_formula,
     robustness,
 )
+from stlreward.shaping import BHNR
 
 __version__ = "0.1.0"
 

@@ -46,7 +46,9 @@ def test_layer_imports_only_what_lies_below(layer: str) -> None:
 
 def test_importing_stlreward_imports_no_rl_library() -> None:
     code = "import sys, stlreward; print(' '.join(sorted(sys.modules)))"
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
     modules = set(result.stdout.split())
     for heavy in ("gymnasium", "torch", "stable_baselines3", "matplotlib"):
         assert heavy not in modules

@@ -41,17 +41,23 @@ def example_1(out: Path) -> None:
         classical = robustness(spec, x, "classical", dt)[0]
         filtering = robustness(spec, x, "filtering", dt)[0]
         verdict = "holds" if classical >= 0 else "is violated"
-        print(f"  {spec:20} classical ρ = {classical:+.4f}   filtering = {filtering:.4f}   {verdict}")
+        print(
+            f"  {spec:20} classical ρ = {classical:+.4f}   filtering = {filtering:.4f}   {verdict}"
+        )
     print(
         "  The paper says F(G[0,1](x >= 0)) holds; it does not: a window of length 1 holds 9\n"
         "  samples, a whole period, so every window contains a negative sample."
     )
-    curves = [(spec, robustness(spec, x, "classical", dt)) for spec in ("x >= -1", "G[0,1](x >= 0)")]
+    curves = [
+        (spec, robustness(spec, x, "classical", dt)) for spec in ("x >= -1", "G[0,1](x >= 0)")
+    ]
     path = plot_robustness(out / "example1.png", x, curves, dt, "Example 1: x(t) = sin(2πt)")
     print(f"  figure: {path}")
 
 
-def cartpole_trace(gains: tuple[float, float, float, float], seed: int = 0) -> dict[str, NDArray[np.float64]]:
+def cartpole_trace(
+    gains: tuple[float, float, float, float], seed: int = 0
+) -> dict[str, NDArray[np.float64]]:
     """One CartPole-v1 episode under a linear bang-bang controller, as named signals."""
     try:
         import gymnasium as gym
@@ -91,7 +97,10 @@ def cartpole(out: Path) -> None:
     classical = BHNR(CARTPOLE_SPEC, "classical", dt=CARTPOLE_DT)
     print(f"\nCart-pole, spec (5): {CARTPOLE_SPEC}")
     print(f"  BHNR rewards from partial signals of {PARTIAL_LENGTH} steps (dt = {CARTPOLE_DT} s)")
-    header = f"  {'controller':24}{'steps':>6}{'max|x|':>8}{'ρ(spec)':>10}{'BHNR filt.':>12}{'BHNR class.':>13}"
+    header = (
+        f"  {'controller':24}{'steps':>6}{'max|x|':>8}{'ρ(spec)':>10}"
+        f"{'BHNR filt.':>12}{'BHNR class.':>13}"
+    )
     print(header)
     for name, gains in CONTROLLERS.items():
         trace = cartpole_trace(gains)

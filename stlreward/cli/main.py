@@ -83,11 +83,19 @@ def build_parser() -> argparse.ArgumentParser:
         "(step,time,robustness). The CSV has a header of signal names; columns pos[0], pos[1] "
         "form a vector signal pos; a 'time' column gives the sampling period.",
     )
-    rob.add_argument("spec", help="the STL spec, e.g. 'always((x < 0.5) and eventually[0:10](y > 0.1))'")
+    rob.add_argument(
+        "spec", help="the STL spec, e.g. 'always((x < 0.5) and eventually[0:10](y > 0.1))'"
+    )
     rob.add_argument("trace", help="CSV file of signals")
-    rob.add_argument("--semantics", default="classical", choices=["classical", "filtering", "smooth"])
-    rob.add_argument("--temperature", type=float, help="temperature of the smooth semantics (default 1)")
-    rob.add_argument("--dt", type=float, help="sampling period (default: from the time column, else 1)")
+    rob.add_argument(
+        "--semantics", default="classical", choices=["classical", "filtering", "smooth"]
+    )
+    rob.add_argument(
+        "--temperature", type=float, help="temperature of the smooth semantics (default 1)"
+    )
+    rob.add_argument(
+        "--dt", type=float, help="sampling period (default: from the time column, else 1)"
+    )
     rob.add_argument("--output", "-o", help="write the CSV here instead of standard output")
     rob.add_argument("--plot", metavar="PNG", help="also draw the signals and the robustness")
     rob.set_defaults(handler=_robustness_command)

@@ -57,9 +57,7 @@ def read_trace(path: str | Path) -> Trace:
     values = np.empty((len(body), len(header)))
     for r, row in enumerate(body, start=2):
         if len(row) != len(header):
-            raise SignalShapeError(
-                f"{path}, line {r}: {len(row)} values for {len(header)} columns"
-            )
+            raise SignalShapeError(f"{path}, line {r}: {len(row)} values for {len(header)} columns")
         for c, cell in enumerate(row):
             try:
                 values[r - 2, c] = float(cell)
@@ -85,7 +83,8 @@ def _assemble(path: str | Path, header: list[str], values: NDArray[np.float64]) 
     for name, parts in components.items():
         if sorted(parts) != list(range(len(parts))):
             raise SignalShapeError(
-                f"{path}: vector {name!r} has components {sorted(parts)}; expected 0 … {len(parts) - 1}"
+                f"{path}: vector {name!r} has components {sorted(parts)}; "
+                f"expected 0 … {len(parts) - 1}"
             )
         signals[name] = np.stack([parts[i] for i in range(len(parts))], axis=-1)
     if time is not None and not all(math.isfinite(v) for v in time):

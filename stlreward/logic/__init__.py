@@ -5,6 +5,8 @@ rewards (see :mod:`stlreward.shaping`).
 """
 
 from stlreward.logic.ast import (
+    FALSE,
+    TRUE,
     Always,
     And,
     BinOp,
@@ -23,8 +25,6 @@ from stlreward.logic.ast import (
     Signal,
     Truth,
     Until,
-    TRUE,
-    FALSE,
 )
 from stlreward.logic.parser import parse
 from stlreward.logic.sugar import F, G, U, always, eventually, norm, signal, signals, until

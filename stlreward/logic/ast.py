@@ -158,8 +158,7 @@ def as_expr(value: Expr | float) -> Expr:
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise FormulaError(
-            f"expected a signal expression or a number, received {value!r} "
-            f"({type(value).__name__})"
+            f"expected a signal expression or a number, received {value!r} ({type(value).__name__})"
         )
     return Constant(float(value))
 
@@ -512,7 +511,7 @@ class Eventually(_Temporal):
 
 @dataclass(frozen=True, slots=True, repr=False)
 class Until(Formula):
-    """``left until[a:b] right``: ``right`` at some τ in the window, ``left`` at every step before."""
+    """``left until[a:b] right``: ``right`` at some τ of the window, ``left`` until then."""
 
     left: Formula
     right: Formula

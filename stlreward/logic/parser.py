@@ -39,7 +39,6 @@ from stlreward.logic.ast import (
     Function,
     Implies,
     Interval,
-    Neg,
     Node,
     Not,
     Or,
@@ -66,7 +65,19 @@ _TIME_UNITS = {"s": 1.0, "ms": 1e3, "us": 1e6, "ns": 1e9}
 
 _PREFIX_TEMPORAL = {"always": G, "G": G, "eventually": F, "F": F}
 _FUNCTIONS = {"abs", "sqrt", "exp", "norm"}
-_KEYWORDS = {"true", "false", "not", "and", "or", "implies", "until", "U", "pow", *_PREFIX_TEMPORAL, *_FUNCTIONS}
+_KEYWORDS = {
+    "true",
+    "false",
+    "not",
+    "and",
+    "or",
+    "implies",
+    "until",
+    "U",
+    "pow",
+    *_PREFIX_TEMPORAL,
+    *_FUNCTIONS,
+}
 _UNSUPPORTED = {
     "iff": "'iff' is not supported; write (a implies b) and (b implies a)",
     "xor": "'xor' is not supported; write (a and not b) or (b and not a)",

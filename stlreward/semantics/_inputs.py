@@ -118,6 +118,4 @@ def _shape_mismatch(
         f"{name}: {np.shape(signals[name])}{' (vector)' if name in vectors else ''}"
         for name in names
     )
-    return (
-        "signals must share one shape (*batch, T) (vectors: (*batch, T, k)); received " + shapes
-    )
+    return "signals must share one shape (*batch, T) (vectors: (*batch, T, k)); received " + shapes

@@ -105,7 +105,10 @@ def _reduceat(op: np.ufunc, y: Array, n: int, identity: float) -> Array:
 
 @lru_cache(maxsize=256)
 def _window_bounds(rest: int, n: int) -> NDArray[np.intp]:
-    """``[start0, end0, start1, end1, ...]``: reduceat reduces each [start, end); odd slots unused."""
+    """Bounds ``[start0, end0, start1, end1, ...]``; reduceat reduces each [start, end).
+
+    The odd slots' results (from an end to the next start) are dropped by the caller.
+    """
     starts = np.arange(rest)
     bounds = np.empty(2 * rest, dtype=np.intp)
     bounds[0::2] = starts

@@ -164,9 +164,7 @@ def _window(op: BinaryOp, identity: float, value: Array, lo: int, hi: int | None
     return out
 
 
-def _semiring_until(
-    algebra: Algebra, left: Array, right: Array, lo: int, hi: int | None
-) -> Array:
+def _semiring_until(algebra: Algebra, left: Array, right: Array, lo: int, hi: int | None) -> Array:
     """Until in O(T log w) where ⊗ distributes over ⊕.
 
     Each step τ is the map f_τ(y) = right(τ) ⊕ (left(τ) ⊗ y); a map is a pair (A, B) meaning
@@ -198,7 +196,9 @@ def _direct_until(algebra: Algebra, left: Array, right: Array, lo: int, hi: int 
     for d in range(last + 1):
         n = length - d
         if d >= lo:
-            result[..., :n] = algebra.oplus(result[..., :n], algebra.otimes(right[..., d:], prefix[..., :n]))
+            result[..., :n] = algebra.oplus(
+                result[..., :n], algebra.otimes(right[..., d:], prefix[..., :n])
+            )
         prefix[..., :n] = algebra.otimes(prefix[..., :n], left[..., d:])
     return result
 

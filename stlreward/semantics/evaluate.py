@@ -150,11 +150,11 @@ def _compile_cached(formula: Formula | str, semantics: str | Algebra, dt: float)
     if isinstance(formula, str):
         formula = parse(formula)
     elif not isinstance(formula, Formula):
-        raise FormulaError(
-            f"expected a formula or its text, received {type(formula).__name__}"
-        )
-    if isinstance(dt, bool) or not isinstance(dt, int | float) or not (
-        math.isfinite(dt) and dt > 0
+        raise FormulaError(f"expected a formula or its text, received {type(formula).__name__}")
+    if (
+        isinstance(dt, bool)
+        or not isinstance(dt, int | float)
+        or not (math.isfinite(dt) and dt > 0)
     ):
         raise FormulaError(f"dt must be a positive, finite number, received {dt!r}")
     algebra = resolve_semantics(semantics)

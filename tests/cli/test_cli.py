@@ -36,14 +36,18 @@ def parse_output(text: str) -> np.ndarray:
 def trace(tmp_path: Path) -> tuple[Path, dict[str, np.ndarray]]:
     rng = np.random.default_rng(0)
     signals = {"x": rng.random(12), "y": rng.random(12)}
-    path = write_csv(tmp_path / "trace.csv", ["x", "y"], np.column_stack([signals["x"], signals["y"]]).tolist())
+    path = write_csv(
+        tmp_path / "trace.csv", ["x", "y"], np.column_stack([signals["x"], signals["y"]]).tolist()
+    )
     return path, signals
 
 
 def test_robustness_prints_every_step(trace, capsys) -> None:
     path, signals = trace
     assert main(["robustness", SPEC, str(path)]) == 0
-    np.testing.assert_array_equal(parse_output(capsys.readouterr().out), sr.robustness(SPEC, signals))
+    np.testing.assert_array_equal(
+        parse_output(capsys.readouterr().out), sr.robustness(SPEC, signals)
+    )
 
 
 def test_semantics_dt_and_time_column(tmp_path: Path, capsys) -> None:
@@ -67,14 +71,34 @@ def test_vector_columns(tmp_path: Path, capsys) -> None:
 def test_smooth_with_temperature_and_output_file(trace, tmp_path: Path) -> None:
     path, signals = trace
     out = tmp_path / "rho.csv"
-    assert main(["robustness", SPEC, str(path), "--semantics", "smooth", "--temperature", "0.1", "-o", str(out)]) == 0
-    np.testing.assert_allclose(parse_output(out.read_text()), sr.robustness(SPEC, signals, sr.Smooth(0.1)))
+    assert (
+        main(
+            [
+                "robustness",
+                SPEC,
+                str(path),
+                "--semantics",
+                "smooth",
+                "--temperature",
+                "0.1",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    np.testing.assert_allclose(
+        parse_output(out.read_text()), sr.robustness(SPEC, signals, sr.Smooth(0.1))
+    )
 
 
 def test_plot_writes_a_png(trace, tmp_path: Path) -> None:
     path, _ = trace
     png = tmp_path / "rho.png"
-    assert main(["robustness", SPEC, str(path), "--plot", str(png), "-o", str(tmp_path / "o.csv")]) == 0
+    assert (
+        main(["robustness", SPEC, str(path), "--plot", str(png), "-o", str(tmp_path / "o.csv")])
+        == 0
+    )
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -85,7 +109,10 @@ def test_plot_writes_a_png(trace, tmp_path: Path) -> None:
         (["robustness", "z > 0", "{trace}"], "signal 'z', which was not given"),
         (["robustness", "x > 0", "{missing}"], "No such file"),
         (["robustness", "x > 0", "{bad}"], "line 3, column 'x': 'oops' is not a number"),
-        (["robustness", "x > 0", "{trace}", "--temperature", "2"], "--temperature applies to --semantics smooth"),
+        (
+            ["robustness", "x > 0", "{trace}", "--temperature", "2"],
+            "--temperature applies to --semantics smooth",
+        ),
     ],
 )
 def test_errors_are_one_clear_line_and_exit_2(args, message, trace, tmp_path: Path, capsys) -> None:
@@ -107,7 +134,9 @@ def test_parse_error_shows_the_caret(trace, capsys) -> None:
 
 def test_console_script(trace) -> None:
     exe = shutil.which("stlreward") or str(Path(sys.executable).parent / "stlreward")
-    result = subprocess.run([exe, "robustness", SPEC, str(trace[0])], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [exe, "robustness", SPEC, str(trace[0])], capture_output=True, text=True, check=True
+    )
     np.testing.assert_array_equal(parse_output(result.stdout), sr.robustness(SPEC, trace[1]))
 
 
@@ -115,6 +144,7 @@ def test_demo_writes_its_figures(tmp_path: Path, capsys) -> None:
     assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "F(G[0,1](x >= 0))    classical ρ = -0.7071" in out
-    assert "drifting (pole only)" in out and "centring (full state)" in out
+    assert "drifting (pole only)" in out
+    assert "centring (full state)" in out
     for name in ("example1.png", "cartpole.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"

@@ -71,7 +71,10 @@ def test_printing_parses_back_to_the_same_formula(phi: sr.Formula) -> None:
         ("x - y * z > 0", Predicate(BinOp("-", x, BinOp("*", y, z)), ">", Constant(0.0))),
         ("x > -0.5", Predicate(x, ">", Constant(-0.5))),
         ("abs(x) < 1e-3", Predicate(Function("abs", x), "<", Constant(1e-3))),
-        ("norm(x - y) <= 0.05", Predicate(Function("norm", BinOp("-", x, y)), "<=", Constant(0.05))),
+        (
+            "norm(x - y) <= 0.05",
+            Predicate(Function("norm", BinOp("-", x, y)), "<=", Constant(0.05)),
+        ),
         ("x[2] == 1", Predicate(Component(x, 2), "==", Constant(1.0))),
         ("x < 2 deg", Predicate(x, "<", Constant(math.radians(2)))),
         ("x < 2deg", Predicate(x, "<", Constant(math.radians(2)))),
@@ -115,7 +118,11 @@ def test_chained_comparison_in_python_is_an_error() -> None:
 @pytest.mark.parametrize(
     ("text", "column", "message"),
     [
-        ("always((x<0.5) and eventually[0:10](y>0.1)", 43, r"expected '\)' to close the '\(' at column 7"),
+        (
+            "always((x<0.5) and eventually[0:10](y>0.1)",
+            43,
+            r"expected '\)' to close the '\(' at column 7",
+        ),
         ("x > 0 and", 10, "expected a formula or an expression"),
         ("x > 0 $ y", 7, "unexpected character '\\$'"),
         ("x + 1", 1, "arithmetic expression, not a formula"),
@@ -144,7 +151,11 @@ def test_syntax_errors_show_the_column(text: str, column: int, message: str) -> 
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("G[5:2](x > 0)", "reversed"), ("G[-1:2](x > 0)", "starts before 0"), ("F[inf:inf](x>0)", "expected a number")],
+    [
+        ("G[5:2](x > 0)", "reversed"),
+        ("G[-1:2](x > 0)", "starts before 0"),
+        ("F[inf:inf](x>0)", "expected a number"),
+    ],
 )
 def test_bad_intervals(text: str, message: str) -> None:
     with pytest.raises((IntervalError, STLSyntaxError), match=message) as info:

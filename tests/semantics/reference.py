@@ -136,7 +136,9 @@ def _expr(node: Expr, trace: dict[str, np.ndarray], t: int) -> float:
     raise NotImplementedError(node)
 
 
-def evaluate(phi: Formula, trace: dict[str, np.ndarray], sem: Semantics, t: int, dt: float = 1.0) -> float:
+def evaluate(
+    phi: Formula, trace: dict[str, np.ndarray], sem: Semantics, t: int, dt: float = 1.0
+) -> float:
     """ρ(phi, trace, t) by the definition."""
     length = len(next(iter(trace.values())))
     if isinstance(phi, Truth):
@@ -173,6 +175,8 @@ def evaluate(phi: Formula, trace: dict[str, np.ndarray], sem: Semantics, t: int,
     raise NotImplementedError(phi)
 
 
-def evaluate_all(phi: Formula, trace: dict[str, np.ndarray], sem: Semantics, dt: float = 1.0) -> np.ndarray:
+def evaluate_all(
+    phi: Formula, trace: dict[str, np.ndarray], sem: Semantics, dt: float = 1.0
+) -> np.ndarray:
     length = len(next(iter(trace.values())))
     return np.array([evaluate(phi, trace, sem, t, dt) for t in range(length)])

@@ -31,7 +31,9 @@ def test_shape_mismatch_lists_the_shapes() -> None:
         sr.robustness("x > y", {"x": np.zeros((2, 3)), "y": np.zeros(3)})
 
 
-@pytest.mark.parametrize(("bad", "name"), [(math.nan, "nan"), (math.inf, "inf"), (-math.inf, "-inf")])
+@pytest.mark.parametrize(
+    ("bad", "name"), [(math.nan, "nan"), (math.inf, "inf"), (-math.inf, "-inf")]
+)
 def test_nan_and_inf_name_the_step(bad: float, name: str) -> None:
     x = np.zeros(10)
     x[7] = bad
@@ -69,7 +71,9 @@ def test_empty_and_scalar_signals() -> None:
 
 def test_vector_misuse() -> None:
     with pytest.raises(FormulaError, match="'pos' is used both as a vector .* such as norm"):
-        sr.robustness("norm(pos) > 0 and pos - goal > 0", {"pos": np.zeros((3, 2)), "goal": np.zeros((3, 2))})
+        sr.robustness(
+            "norm(pos) > 0 and pos - goal > 0", {"pos": np.zeros((3, 2)), "goal": np.zeros((3, 2))}
+        )
     with pytest.raises(SignalShapeError, match=r"used as a vector .* received shape \(3,\)"):
         sr.robustness("norm(v) > 0", {"v": np.zeros(3)})
     with pytest.raises(SignalShapeError, match="component 5 of a vector with 2 components"):
@@ -99,14 +103,22 @@ def test_unknown_semantics() -> None:
 def test_bad_dt_and_intervals_off_the_sampling_grid() -> None:
     with pytest.raises(FormulaError, match="dt must be a positive"):
         sr.robustness("x > 0", {"x": np.zeros(2)}, dt=0)
-    with pytest.raises(IntervalError, match=r"bound 0.015 .* not a whole number of sampling periods"):
+    with pytest.raises(
+        IntervalError, match=r"bound 0.015 .* not a whole number of sampling periods"
+    ):
         sr.robustness("F[0, 0.015](x > 0)", {"x": np.zeros(2)}, dt=0.01)
     # a bound within rounding of the grid is fine: 0.3 / 0.1 = 2.9999999999999996
     sr.robustness("F[0, 0.3](x > 0)", {"x": np.zeros(5)}, dt=0.1)
 
 
 def test_every_error_is_an_stl_error_and_a_value_error() -> None:
-    for error in (MissingSignalError, SignalShapeError, SignalValueError, FormulaError, SemanticsError):
+    for error in (
+        MissingSignalError,
+        SignalShapeError,
+        SignalValueError,
+        FormulaError,
+        SemanticsError,
+    ):
         assert issubclass(error, STLError)
         assert issubclass(error, ValueError)
 

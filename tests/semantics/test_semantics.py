@@ -38,11 +38,16 @@ def test_filtering_matches_the_definition_and_stays_in_unit_interval(
 
 
 @SETTINGS
-@given(phi=formulas(max_leaves=4), trace=traces(max_length=10), temperature=st.sampled_from([0.1, 1.0]))
+@given(
+    phi=formulas(max_leaves=4), trace=traces(max_length=10), temperature=st.sampled_from([0.1, 1.0])
+)
 def test_smooth_matches_the_definition(phi: sr.Formula, trace: dict, temperature: float) -> None:
     ours = sr.robustness(phi, trace, semantics=sr.Smooth(temperature))
     np.testing.assert_allclose(
-        ours, reference.evaluate_all(phi, trace, reference.smooth(temperature)), rtol=1e-9, atol=1e-9
+        ours,
+        reference.evaluate_all(phi, trace, reference.smooth(temperature)),
+        rtol=1e-9,
+        atol=1e-9,
     )
 
 
@@ -57,17 +62,23 @@ def test_smooth_tends_to_classical(phi: sr.Formula, trace: dict) -> None:
 
 
 @SETTINGS
-@given(phi=formulas(), trace=traces(), semantics=st.sampled_from(["classical", "filtering", "smooth"]))
+@given(
+    phi=formulas(), trace=traces(), semantics=st.sampled_from(["classical", "filtering", "smooth"])
+)
 def test_double_negation(phi: sr.Formula, trace: dict, semantics: str) -> None:
     np.testing.assert_allclose(
-        sr.robustness(Not(Not(phi)), trace, semantics), sr.robustness(phi, trace, semantics),
-        rtol=1e-12, atol=1e-12,
+        sr.robustness(Not(Not(phi)), trace, semantics),
+        sr.robustness(phi, trace, semantics),
+        rtol=1e-12,
+        atol=1e-12,
     )
 
 
 @SETTINGS
 @given(phi=formulas(), trace=traces(), interval=st.sampled_from([None, (0, 2), (1, 3), (4, 4)]))
-def test_always_is_not_eventually_not_under_classical(phi: sr.Formula, trace: dict, interval) -> None:
+def test_always_is_not_eventually_not_under_classical(
+    phi: sr.Formula, trace: dict, interval
+) -> None:
     np.testing.assert_array_equal(
         sr.robustness(sr.G(phi, interval), trace),
         sr.robustness(~sr.F(~phi, interval), trace),
@@ -75,20 +86,25 @@ def test_always_is_not_eventually_not_under_classical(phi: sr.Formula, trace: di
 
 
 @SETTINGS
-@given(phi=formulas(), trace=traces(), semantics=st.sampled_from(["classical", "filtering", "smooth"]))
+@given(
+    phi=formulas(), trace=traces(), semantics=st.sampled_from(["classical", "filtering", "smooth"])
+)
 def test_eventually_is_true_until(phi: sr.Formula, trace: dict, semantics: str) -> None:
     for interval in (sr.Interval(), sr.Interval(1, 3)):
         np.testing.assert_allclose(
             sr.robustness(Eventually(phi, interval), trace, semantics),
             sr.robustness(Until(sr.logic.TRUE, phi, interval), trace, semantics),
-            rtol=1e-12, atol=1e-12,
+            rtol=1e-12,
+            atol=1e-12,
         )
 
 
 @SETTINGS
 @given(
     phi=formulas(),
-    batch=st.integers(1, 4).flatmap(lambda b: st.lists(traces(min_length=6, max_length=6), min_size=b, max_size=b)),
+    batch=st.integers(1, 4).flatmap(
+        lambda b: st.lists(traces(min_length=6, max_length=6), min_size=b, max_size=b)
+    ),
     semantics=st.sampled_from(["classical", "filtering", "smooth"]),
 )
 def test_batch_equals_loop(phi: sr.Formula, batch: list[dict], semantics: str) -> None:
@@ -108,13 +124,21 @@ def test_two_batch_axes() -> None:
         for j in range(3):
             alone = {name: trace[name][i, j] for name in SIGNAL_NAMES}
             np.testing.assert_array_equal(
-                together[i, j], sr.robustness("always[0:3](a > 0 or b < c) until[1:4] (c > 1)", alone)
+                together[i, j],
+                sr.robustness("always[0:3](a > 0 or b < c) until[1:4] (c > 1)", alone),
             )
 
 
 @SETTINGS
-@given(phi=formulas(), trace=traces(min_length=2), semantics=st.sampled_from(["classical", "filtering", "smooth"]), data=st.data())
-def test_value_at_t_only_sees_the_suffix(phi: sr.Formula, trace: dict, semantics: str, data) -> None:
+@given(
+    phi=formulas(),
+    trace=traces(min_length=2),
+    semantics=st.sampled_from(["classical", "filtering", "smooth"]),
+    data=st.data(),
+)
+def test_value_at_t_only_sees_the_suffix(
+    phi: sr.Formula, trace: dict, semantics: str, data
+) -> None:
     """ρ(φ, x[i:j], t) = ρ(φ, x[t:j], t): the future fragment never looks back."""
     length = len(trace["a"])
     i = data.draw(st.integers(0, length - 1))
@@ -143,7 +167,10 @@ def test_user_algebra_reproduces_classical(phi: sr.Formula, trace: dict) -> None
         distributive=True,
     )
     non_distributive = sr.Algebra(
-        lambda a, b: np.maximum(a, b), lambda a, b: np.minimum(a, b), math.inf, -math.inf,
+        lambda a, b: np.maximum(a, b),
+        lambda a, b: np.minimum(a, b),
+        math.inf,
+        -math.inf,
         lambda v: -v,
     )
     expected = sr.robustness(phi, trace)
@@ -154,9 +181,13 @@ def test_user_algebra_reproduces_classical(phi: sr.Formula, trace: dict) -> None
 def test_filtering_by_hand() -> None:
     x = np.array([1.0, -1.0, 1.0, 1.0])
     # predicate: [1, 0, 1, 1]; F over the rest of the trace is the mean of what remains
-    np.testing.assert_allclose(sr.robustness("F(x > 0)", {"x": x}, "filtering"), [0.75, 2 / 3, 1, 1])
+    np.testing.assert_allclose(
+        sr.robustness("F(x > 0)", {"x": x}, "filtering"), [0.75, 2 / 3, 1, 1]
+    )
     np.testing.assert_allclose(sr.robustness("G(x > 0)", {"x": x}, "filtering"), [0, 0, 1, 1])
-    np.testing.assert_allclose(sr.robustness("F[1,2](x > 0)", {"x": x}, "filtering"), [0.5, 1, 1, 0])
+    np.testing.assert_allclose(
+        sr.robustness("F[1,2](x > 0)", {"x": x}, "filtering"), [0.5, 1, 1, 0]
+    )
     # strict vs non-strict: 0 > 0 fails, 0 >= 0 holds
     zero = {"x": np.zeros(2)}
     np.testing.assert_array_equal(sr.robustness("x > 0", zero, "filtering"), [0, 0])
@@ -202,8 +233,12 @@ def test_vector_signals_norm_and_components() -> None:
 
 def test_units_deg_and_deg_per_second() -> None:
     theta = {"theta": np.array([0.0, math.radians(3)])}
-    np.testing.assert_allclose(sr.robustness("abs(theta) < 2 deg", theta), [math.radians(2), -math.radians(1)])
-    np.testing.assert_allclose(sr.robustness("theta <= 5 deg/s", theta), [math.radians(5), math.radians(2)])
+    np.testing.assert_allclose(
+        sr.robustness("abs(theta) < 2 deg", theta), [math.radians(2), -math.radians(1)]
+    )
+    np.testing.assert_allclose(
+        sr.robustness("theta <= 5 deg/s", theta), [math.radians(5), math.radians(2)]
+    )
 
 
 def test_intervals_in_time_units() -> None:

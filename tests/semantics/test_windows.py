@@ -13,7 +13,9 @@ UFUNCS = [(np.maximum, -np.inf), (np.minimum, np.inf), (np.add, 0.0), (np.multip
           (np.logaddexp, -np.inf)]  # fmt: skip
 
 
-def naive_reduce(op: np.ufunc, x: np.ndarray, lo: int, hi: int | None, identity: float) -> np.ndarray:
+def naive_reduce(
+    op: np.ufunc, x: np.ndarray, lo: int, hi: int | None, identity: float
+) -> np.ndarray:
     length = x.shape[-1]
     out = np.full(x.shape, identity)
     for t in range(length):
@@ -68,7 +70,9 @@ def test_sliding_fold_equals_ordered_loop(length, width, seed) -> None:
         np.testing.assert_allclose(out_b[:, t], acc[1], rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize(("k", "expected"), [(0, [1, 2, 3]), (1, [2, 3, 9]), (3, [9, 9, 9]), (5, [9, 9, 9])])
+@pytest.mark.parametrize(
+    ("k", "expected"), [(0, [1, 2, 3]), (1, [2, 3, 9]), (3, [9, 9, 9]), (5, [9, 9, 9])]
+)
 def test_shift(k: int, expected: list[float]) -> None:
     np.testing.assert_array_equal(shift(np.array([1.0, 2.0, 3.0]), k, 9.0), expected)
 

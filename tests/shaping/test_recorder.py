@@ -11,7 +11,7 @@ import pytest
 
 import stlreward as sr
 from stlreward.errors import MissingSignalError, SemanticsError, SignalShapeError
-from stlreward.shaping import EnvReward, PartialSignalRecorder
+from stlreward.shaping import EnvReward, EpisodeRobustness, PartialSignalRecorder
 from tests.shaping.utils import AT_CUT, delivery_steps, segment_rewards
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -100,16 +100,16 @@ def test_recorder_delivers_what_the_naive_oracle_delivers(sliding, semantics, te
 
 
 def test_flags_are_delivered_apart_and_only_termination_is_replaced():
-    shaper = sr.BHNR("G(x < 1)", "classical", terminal_reward=-5.0)
+    shaper = sr.BHNR("G(G[0,1](x < 1))", "classical", terminal_reward=-5.0)
     recorder = PartialSignalRecorder(shaper, {"x": 0}, 2, partial_length=10)
     recorder.add(np.array([[0.0], [0.0]]), [False, False], [False, False])
     delivery = recorder.add(np.array([[0.5], [0.5]]), [True, False], [False, True])
     steps = sorted(delivery)
     assert [(s.env, s.payload, s.reward, s.terminated, s.truncated) for s in steps] == [
-        (0, 0, 0.5, False, False),  # ρ(x < 1) on [0, 0.5] at 0: min(1, 0.5)
+        (0, 0, 0.5, False, False),  # G[0,1](x < 1) on [0, 0.5] at 0: min(1 - 0, 1 - 0.5)
         (0, 1, -5.0, True, False),  # terminated: the terminal reward
         (1, 0, 0.5, False, False),
-        (1, 1, 0.5, False, True),  # truncated: keeps its reward
+        (1, 1, 0.5, False, True),  # truncated: keeps its reward, 1 - 0.5
     ]
 
 
@@ -123,7 +123,7 @@ def test_payloads_come_back_with_their_steps():
 
 
 def test_an_episode_longer_than_the_history_grows_it():
-    shaper = sr.EpisodeRobustness("G(x > 0)", "classical")
+    shaper = EpisodeRobustness("G(x > 0)", "classical")
     recorder = PartialSignalRecorder(shaper, {"x": 0}, 1)
     xs = np.arange(1.0, 200.0)
     for x in xs[:-1]:
