@@ -151,23 +151,33 @@ class PeriodicEval(BaseCallback):
         return True
 
 
-def evaluate(model: DoubleDQN) -> list[int]:
-    """Episode lengths (= CartPole's own return) of the greedy policy on the fixed seeds."""
+def evaluate(model: DoubleDQN, causes: dict[str, int] | None = None) -> list[int]:
+    """Episode lengths (= CartPole's own return) of the greedy policy on the fixed seeds.
+
+    If ``causes`` is given, count how each episode ended in it: ``"x"`` (cart beyond ±2.4),
+    ``"theta"`` (pole beyond ±12°) or ``"time"`` (500-step truncation).
+    """
     env = gym.make(ENV_ID)
     lengths = []
     for seed in EVAL_SEEDS:
         obs, _ = env.reset(seed=seed)
-        done, n = False, 0
-        while not done:
+        terminated = truncated = False
+        n = 0
+        while not (terminated or truncated):
             action, _ = model.predict(obs, deterministic=True)
             obs, _, terminated, truncated, _ = env.step(int(action))
-            done, n = terminated or truncated, n + 1
+            n += 1
         lengths.append(n)
+        if causes is not None:
+            cause = "time" if not terminated else ("x" if abs(obs[0]) > 2.4 else "theta")
+            causes[cause] = causes.get(cause, 0) + 1
     env.close()
     return lengths
 
 
-def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, Any]:
+def run(
+    reading: str, seed: int, timesteps: int, eval_every: int, save_dir: Path | None = None
+) -> dict[str, Any]:
     """Train one (reading, seed) and return its record."""
     loss, unit, overrides = READINGS[reading]
     env = VanillaCartPoleReward(gym.make(ENV_ID))
@@ -188,7 +198,11 @@ def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, A
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
     train_s = time.perf_counter() - t0  # includes the periodic evaluations
-    lengths = evaluate(model)
+    causes: dict[str, int] = {}
+    lengths = evaluate(model, causes)
+    if save_dir is not None:
+        save_dir.mkdir(parents=True, exist_ok=True)
+        model.save(save_dir / f"{reading}__{seed}__{timesteps}.zip")
     train_lengths = [ep["l"] for ep in model.ep_info_buffer or []][-20:]
     with th.no_grad():
         final_q = float(model.q_net(model.replay_buffer.sample(256).observations).abs().max())  # type: ignore[union-attr]
@@ -200,6 +214,7 @@ def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, A
         "eval_mean": float(np.mean(lengths)),
         "eval_std": float(np.std(lengths)),
         "eval_min": int(np.min(lengths)),
+        "eval_end_causes": causes,
         "train_last20_mean_len": float(np.mean(train_lengths)) if train_lengths else None,
         "max_abs_q": qmon.max_abs_q,
         "final_abs_q": final_q,
@@ -210,18 +225,24 @@ def run(reading: str, seed: int, timesteps: int, eval_every: int) -> dict[str, A
     }
 
 
+def causes_str(r: dict[str, Any]) -> str:
+    """``x:12 theta:3 time:5`` for a record that has evaluation end causes, else ``-``."""
+    causes = r.get("eval_end_causes")
+    return " ".join(f"{k}:{v}" for k, v in sorted(causes.items())) if causes else "-"
+
+
 def report(records: list[dict[str, Any]]) -> str:
     """Markdown table, one row per record, plus a per-reading summary."""
     lines = [
         "| reading | seed | steps | eval mean ± std (20 ep) | eval min | max abs Q (train) "
-        "| final abs Q | diverged | eval curve (mean length) | train s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| final abs Q | diverged | eval ends | eval curve (mean length) | train s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(records, key=lambda r: (r["reading"], r["timesteps"], r["seed"])):
         lines.append(
             f"| {r['reading']} | {r['seed']} | {r['timesteps']} | {r['eval_mean']:.1f} ± "
             f"{r['eval_std']:.1f} | {r['eval_min']} | {r['max_abs_q']:.3g} | "
-            f"{r['final_abs_q']:.3g} | {'yes' if r['diverged'] else 'no'} | "
+            f"{r['final_abs_q']:.3g} | {'yes' if r['diverged'] else 'no'} | {causes_str(r)} | "
             f"{' '.join(f'{m:.0f}' for _, m in r.get('eval_curve', []))} | "
             f"{r['train_seconds']} |"
         )
@@ -251,6 +272,9 @@ def main() -> None:
         "--eval-every", type=int, default=10_000, help="steps between 20-episode evaluations"
     )
     parser.add_argument("--out", type=Path, default=Path("runs/table1_reading.json"))
+    parser.add_argument(
+        "--save-dir", type=Path, default=None, help="save each final model here (.zip)"
+    )
     parser.add_argument("--report", action="store_true", help="print the table of --out")
     args = parser.parse_args()
 
@@ -258,7 +282,7 @@ def main() -> None:
     records: list[dict[str, Any]] = json.loads(args.out.read_text()) if args.out.exists() else []
     for reading in args.readings:
         for seed in args.seeds:
-            rec = run(reading, seed, args.timesteps, args.eval_every)
+            rec = run(reading, seed, args.timesteps, args.eval_every, args.save_dir)
             records = [
                 r
                 for r in records
@@ -269,7 +293,8 @@ def main() -> None:
             args.out.write_text(json.dumps(records, indent=1))
             print(
                 f"{reading} seed={seed}: eval {rec['eval_mean']:.1f} ± {rec['eval_std']:.1f} "
-                f"(min {rec['eval_min']}), max|Q| {rec['max_abs_q']:.3g}, "
+                f"(min {rec['eval_min']}), ends {causes_str(rec)}, "
+                f"max|Q| {rec['max_abs_q']:.3g}, "
                 f"{rec['train_seconds']} s",
                 flush=True,
             )

@@ -161,9 +161,12 @@ class BHNR(PicklablePlan):
                               time_axis[name])  # fmt: skip
             for name, a in arrays.items()
         }
+        full = self.rewards(windows)[..., 0]
+        if length == 1:
+            return full
         tail = np.arange(steps - length + 1, steps)
         tails = {name: np.take(a, tail, axis=time_axis[name]) for name, a in arrays.items()}
-        return np.concatenate([self.rewards(windows)[..., 0], self.rewards(tails)], axis=-1)
+        return np.concatenate([full, self.rewards(tails)], axis=-1)
 
     def resolve_terminal_reward(self) -> float | None:
         """The reward of a terminating step (None: its BHNR reward).

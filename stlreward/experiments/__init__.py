@@ -1,0 +1,1 @@
+"""Experiments: training runs over arms and seeds, resumable, in parallel; their analysis."""

@@ -1,0 +1,304 @@
+"""Run many training runs (arms × seeds × settings), in parallel processes, resumably.
+
+Every run is a :class:`RunSpec` and gets a folder of its own under the experiment's folder. A run
+is finished when its ``result.json`` exists; that file is written last and atomically (write a
+temporary file, then rename), so a run killed midway leaves no result and is redone from scratch
+the next time, and a finished run is never redone or duplicated. A run that raises is recorded
+in ``failed.json`` with its traceback and does not stop the others; the next start retries it.
+
+Example:
+    >>> import tempfile
+    >>> from stlreward.experiments.runner import RunSpec, run_all
+    >>> def train(spec, context):
+    ...     return {"score": spec.seed * spec.params["scale"]}
+    >>> specs = [RunSpec("demo", "arm", seed, {"scale": 10}) for seed in range(3)]
+    >>> out = tempfile.mkdtemp()
+    >>> records = run_all(specs, train, out, quiet=True)
+    >>> sorted(record["result"]["score"] for record in records)
+    [0, 10, 20]
+    >>> len(run_all(specs, train, out, quiet=True))  # finished runs are not redone
+    3
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as futures
+import importlib
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from stlreward.errors import STLError
+
+__all__ = ["ExperimentError", "RunContext", "RunSpec", "run_all", "write_json_atomic"]
+
+RESULT_FILE = "result.json"
+FAILED_FILE = "failed.json"
+STATUS_FILE = "status.json"
+
+
+class ExperimentError(STLError, RuntimeError):
+    """An experiment cannot run as asked (e.g. its folder holds runs of other settings)."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run: everything needed to reproduce it.
+
+    Attributes:
+        experiment: the experiment's name, e.g. ``"cartpole"``.
+        arm: the reward arm, e.g. ``"vanilla"`` or ``"bhnr"``.
+        seed: the run's seed.
+        params: the full resolved settings of the run (JSON values), saved with its results.
+        tag: extra words for the run's folder name, distinguishing cells of a sweep.
+    """
+
+    experiment: str
+    arm: str
+    seed: int
+    params: Mapping[str, Any] = field(default_factory=dict)
+    tag: str = ""
+
+    @property
+    def run_id(self) -> str:
+        """The run's folder name: ``{arm}[__{tag}]__seed{seed}``."""
+        middle = f"__{self.tag}" if self.tag else ""
+        return f"{self.arm}{middle}__seed{self.seed}"
+
+    def to_json(self) -> dict[str, Any]:
+        """The spec as JSON values (the params go through a JSON round trip)."""
+        data = asdict(self)
+        data["params"] = json.loads(json.dumps(dict(self.params)))
+        return data
+
+
+class RunContext:
+    """What a run function gets besides its spec: its folder and a way to report progress."""
+
+    def __init__(self, spec: RunSpec, directory: Path) -> None:
+        self.spec = spec
+        self.dir = directory
+        self._last_report = 0.0
+
+    def progress(self, done: int, total: int, **metrics: float) -> None:
+        """Record how far the run is (shown by the driver); cheap to call often."""
+        now = time.monotonic()
+        if now - self._last_report < 2.0 and done < total:
+            return
+        self._last_report = now
+        write_json_atomic(self.dir / STATUS_FILE, {"done": done, "total": total, **metrics})
+
+
+RunFunction = Callable[[RunSpec, RunContext], Mapping[str, Any]]
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON so that readers see the old file or the new one, never half of one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as handle:
+        json.dump(data, handle, indent=2, sort_keys=True)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def _resolve(function: str | RunFunction) -> RunFunction:
+    if callable(function):
+        return function
+    module, _, name = function.partition(":")
+    resolved: RunFunction = getattr(importlib.import_module(module), name)
+    return resolved
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this worker if the driver dies, so no orphan writes into a resumed experiment."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    # Runs in parallel each get one core: torch's default of one thread per core makes two
+    # busy processes several times slower than one thread each (measured on cart-pole).
+    os.environ["OMP_NUM_THREADS"] = "1"
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(1)
+
+
+def _execute(function: str | RunFunction, spec: RunSpec, directory: str) -> dict[str, Any]:
+    """Run one spec in its folder; write result.json (or failed.json) and return the record."""
+    run_dir = Path(directory)
+    start = time.time()
+    try:
+        result = dict(_resolve(function)(spec, RunContext(spec, run_dir)))
+    except Exception as error:  # a failed run is recorded and does not stop the others
+        record = {
+            "spec": spec.to_json(),
+            "error": f"{type(error).__name__}: {error}",
+            "traceback": traceback.format_exc(),
+        }
+        write_json_atomic(run_dir / FAILED_FILE, record)
+        return record
+    record = {
+        "spec": spec.to_json(),
+        "result": result,
+        "elapsed_s": round(time.time() - start, 3),
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    write_json_atomic(run_dir / RESULT_FILE, record)
+    return record
+
+
+def load_record(run_dir: Path) -> dict[str, Any] | None:
+    """The finished record of a run folder, or None if the run is not finished."""
+    try:
+        with open(run_dir / RESULT_FILE) as handle:
+            record: dict[str, Any] = json.load(handle)
+    except FileNotFoundError:
+        return None
+    return record
+
+
+def _prepare(specs: Sequence[RunSpec], out: Path) -> tuple[list[dict[str, Any]], list[RunSpec]]:
+    """Split specs into finished records and runs to do; clear leftovers of unfinished runs."""
+    ids = [spec.run_id for spec in specs]
+    duplicates = sorted({i for i in ids if ids.count(i) > 1})
+    if duplicates:
+        raise ExperimentError(f"two runs share the folder name {duplicates[0]!r}")
+    finished, todo = [], []
+    for spec in specs:
+        run_dir = out / spec.run_id
+        record = load_record(run_dir)
+        if record is not None:
+            if record["spec"] != spec.to_json():
+                raise ExperimentError(
+                    f"{run_dir} holds a finished run with other settings; use another output "
+                    "folder or remove it"
+                )
+            finished.append(record)
+            continue
+        if run_dir.exists():
+            shutil.rmtree(run_dir)  # an unfinished or failed attempt: start it afresh
+        run_dir.mkdir(parents=True)
+        todo.append(spec)
+    return finished, todo
+
+
+def run_all(
+    specs: Iterable[RunSpec],
+    function: str | RunFunction,
+    out: str | Path,
+    *,
+    workers: int = 1,
+    quiet: bool = False,
+    stream: TextIO | None = None,
+) -> list[dict[str, Any]]:
+    """Run every spec not finished yet; return the records of all finished runs.
+
+    Args:
+        specs: the runs of the experiment.
+        function: the run function, ``"module:function"`` (importable in worker processes) or
+            a callable (used as is with ``workers=1``). It gets ``(spec, context)`` and returns
+            the run's result metrics as JSON values.
+        out: the experiment's folder; each run gets ``out/<run_id>/``.
+        workers: parallel processes (each with one torch thread); 1 runs in this process.
+        quiet: print nothing.
+        stream: where progress goes (default standard error).
+
+    Returns:
+        One record per finished run (``spec``, ``result``, ``elapsed_s``); failed runs are left
+        out and reported.
+
+    Raises:
+        ExperimentError: the folder holds finished runs made with other settings.
+        KeyboardInterrupt: on Ctrl-C, after stopping the workers; finished runs are kept.
+    """
+    specs = list(specs)
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    finished, todo = _prepare(specs, root)
+    log = _Log(len(specs), len(finished), quiet, stream or sys.stderr)
+    if not todo:
+        log.line(f"all {len(specs)} runs already finished in {root}")
+        return finished
+    log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({workers} worker(s))")
+    if workers <= 1:
+        for spec in todo:
+            log.started(spec)
+            record = _execute(function, spec, str(root / spec.run_id))
+            finished += log.finished(spec, record)
+        return finished
+    if callable(function) and not isinstance(function, str):
+        name = f"{function.__module__}:{function.__qualname__}"
+        function = name  # workers import it by name
+    context = multiprocessing.get_context("spawn")  # no forked torch/BLAS state in workers
+    pool = futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        pending = {
+            pool.submit(_execute, function, spec, str(root / spec.run_id)): spec for spec in todo
+        }
+        while pending:
+            done, _ = futures.wait(pending, timeout=30.0, return_when=futures.FIRST_COMPLETED)
+            for future in done:
+                spec = pending.pop(future)
+                finished += log.finished(spec, future.result())
+            if not done:
+                log.status(root, pending.values())
+    except KeyboardInterrupt:
+        log.line("interrupted: stopping workers; finished runs are kept, run again to resume")
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return finished
+
+
+class _Log:
+    """Progress lines: one per started/finished run, and a status line while waiting."""
+
+    def __init__(self, total: int, finished: int, quiet: bool, stream: TextIO) -> None:
+        self.total, self.count, self.quiet, self.stream = total, finished, quiet, stream
+
+    def line(self, text: str) -> None:
+        if not self.quiet:
+            print(text, file=self.stream, flush=True)
+
+    def started(self, spec: RunSpec) -> None:
+        self.line(f"  start {spec.run_id}")
+
+    def finished(self, spec: RunSpec, record: Mapping[str, Any]) -> list[dict[str, Any]]:
+        if "error" in record:
+            self.line(f"  FAILED {spec.run_id}: {record['error']} (see its {FAILED_FILE})")
+            return []
+        self.count += 1
+        self.line(f"[{self.count}/{self.total}] {spec.run_id} done in {record['elapsed_s']:.0f} s")
+        return [dict(record)]
+
+    def status(self, root: Path, running: Iterable[RunSpec]) -> None:
+        parts = []
+        for spec in running:
+            try:
+                with open(root / spec.run_id / STATUS_FILE) as handle:
+                    status = json.load(handle)
+                parts.append(f"{spec.run_id} {status['done']}/{status['total']}")
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                continue
+        if parts:
+            self.line("  running: " + ", ".join(parts))

@@ -1,0 +1,163 @@
+"""The experiment runner: parallel, resumable, atomic, and failures recorded."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from stlreward.experiments.runner import (
+    FAILED_FILE,
+    RESULT_FILE,
+    ExperimentError,
+    RunContext,
+    RunSpec,
+    run_all,
+)
+
+
+FUNCTION = "tests.experiments.test_runner:square"
+
+
+def square(spec: RunSpec, context: RunContext) -> dict:
+    """A run function importable by worker processes."""
+    (context.dir / "log.csv").write_text("step\n1\n")
+    context.progress(1, 1)
+    if spec.params.get("fail") == spec.seed:
+        raise RuntimeError(f"seed {spec.seed} fails")
+    time.sleep(spec.params.get("sleep", 0.0))
+    return {"value": spec.seed**2}
+
+
+def specs(n: int, **params) -> list[RunSpec]:
+    return [RunSpec("test", "arm", seed, params) for seed in range(n)]
+
+
+def test_runs_every_spec_and_writes_its_folder(tmp_path: Path) -> None:
+    records = run_all(specs(3), square, tmp_path, quiet=True)
+    assert sorted(r["result"]["value"] for r in records) == [0, 1, 4]
+    for seed in range(3):
+        run_dir = tmp_path / f"arm__seed{seed}"
+        record = json.loads((run_dir / RESULT_FILE).read_text())
+        assert record["spec"]["seed"] == seed
+        assert (run_dir / "log.csv").exists()
+
+
+def test_parallel_workers_give_the_same_records(tmp_path: Path) -> None:
+    serial = run_all(specs(4), square, tmp_path / "a", quiet=True)
+    parallel = run_all(specs(4), FUNCTION, tmp_path / "b", workers=2, quiet=True)
+    key = lambda r: r["spec"]["seed"]  # noqa: E731
+    assert [r["result"] for r in sorted(serial, key=key)] == [
+        r["result"] for r in sorted(parallel, key=key)
+    ]
+
+
+def test_finished_runs_are_not_redone(tmp_path: Path) -> None:
+    run_all(specs(2), square, tmp_path, quiet=True)
+    calls = []
+
+    def spy(spec: RunSpec, context: RunContext) -> dict:
+        calls.append(spec.seed)
+        return square(spec, context)
+
+    records = run_all(specs(3), spy, tmp_path, quiet=True)
+    assert calls == [2]
+    assert len(records) == 3
+
+
+def test_a_failure_is_recorded_and_retried_next_time(tmp_path: Path) -> None:
+    records = run_all(specs(3, fail=1), square, tmp_path, quiet=True)
+    assert sorted(r["spec"]["seed"] for r in records) == [0, 2]
+    failed = json.loads((tmp_path / "arm__seed1" / FAILED_FILE).read_text())
+    assert "RuntimeError: seed 1 fails" in failed["error"]
+    assert "Traceback" in failed["traceback"]
+    # the next start retries the failed run only (same settings, so same folder names)
+    calls = []
+
+    def once_fixed(spec: RunSpec, context: RunContext) -> dict:
+        calls.append(spec.seed)
+        return {"value": spec.seed**2}
+
+    assert len(run_all(specs(3, fail=1), once_fixed, tmp_path, quiet=True)) == 3
+    assert calls == [1]
+
+
+def test_other_settings_in_the_same_folder_are_refused(tmp_path: Path) -> None:
+    run_all(specs(1, lr=1), square, tmp_path, quiet=True)
+    with pytest.raises(ExperimentError, match="other settings"):
+        run_all(specs(1, lr=2), square, tmp_path, quiet=True)
+
+
+def test_duplicate_run_names_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ExperimentError, match="share the folder name"):
+        run_all(
+            [RunSpec("e", "a", 0), RunSpec("e", "a", 0, {"x": 1})], square, tmp_path, quiet=True
+        )
+
+
+def test_killed_midway_then_resumed_finishes_without_duplicates(tmp_path: Path) -> None:
+    """Kill the driver (SIGKILL, workers included) midway, start again: every run once."""
+    script = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).resolve().parents[2])!r})
+        from stlreward.experiments.runner import run_all
+        from tests.experiments.test_runner import specs
+        run_all(specs(6, sleep=0.6), "{FUNCTION}", {str(tmp_path)!r}, workers=2)
+        """
+    )
+    driver = subprocess.Popen(
+        [sys.executable, "-c", script], stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    deadline = time.time() + 60
+    while len(list(tmp_path.glob(f"*/{RESULT_FILE}"))) < 2 and time.time() < deadline:
+        time.sleep(0.1)
+    os.killpg(driver.pid, signal.SIGKILL)
+    driver.wait()
+    finished_before = len(list(tmp_path.glob(f"*/{RESULT_FILE}")))
+    assert 2 <= finished_before < 6
+    records = run_all(specs(6, sleep=0.6), FUNCTION, tmp_path, workers=2, quiet=True)
+    seeds = sorted(r["spec"]["seed"] for r in records)
+    assert seeds == list(range(6))
+    assert len(list(tmp_path.glob(f"*/{RESULT_FILE}"))) == 6
+    assert not list(tmp_path.glob("*/.*.tmp"))
+
+
+def test_workers_of_a_killed_driver_exit(tmp_path: Path) -> None:
+    """Killing only the driver leaves no orphan worker that could write into a resumed run."""
+    script = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).resolve().parents[2])!r})
+        from stlreward.experiments.runner import run_all
+        from tests.experiments.test_runner import specs
+        run_all(specs(4, sleep=30), "{FUNCTION}", {str(tmp_path)!r}, workers=2)
+        """
+    )
+    driver = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while len(list(tmp_path.glob("*/status.json"))) < 2 and time.time() < deadline:
+        time.sleep(0.1)
+    children = subprocess.run(
+        ["pgrep", "-P", str(driver.pid)], capture_output=True, text=True
+    ).stdout.split()
+    assert children
+    driver.kill()
+    driver.wait()
+    time.sleep(3.0)
+    assert not [pid for pid in children if running(pid)]
+
+
+def running(pid: str) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "State:\tZ" not in status  # a zombie has exited
