@@ -22,7 +22,6 @@ from stlreward.experiments.runner import (
     run_all,
 )
 
-
 FUNCTION = "tests.experiments.test_runner:square"
 
 
