@@ -62,6 +62,35 @@ def _robustness_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _experiment_command(args: argparse.Namespace) -> int:
+    import dataclasses
+    import shlex
+
+    from stlreward.experiments import cartpole
+    from stlreward.experiments.config import load_config
+
+    config = load_config(cartpole.CartPoleConfig, args.config)
+    overrides = {
+        key: value
+        for key, value in (
+            ("seeds", args.seeds),
+            ("steps", args.steps),
+            ("workers", args.workers),
+            ("arms", tuple(args.arms.split(",")) if args.arms else None),
+        )
+        if value is not None
+    }
+    if args.eval_every is not None:
+        overrides["evaluation"] = dataclasses.replace(config.evaluation, every=args.eval_every)
+    config = dataclasses.replace(config, **overrides)
+    out = args.out or f"runs/{args.case}"
+    command = "stlreward " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    report = cartpole.run_experiment(config, out, command=command)
+    print(report.read_text())
+    print(f"report: {report}", file=sys.stderr)
+    return 0
+
+
 def _demo_command(args: argparse.Namespace) -> int:
     from stlreward.cli.demo import run_demo
 
@@ -99,6 +128,23 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--output", "-o", help="write the CSV here instead of standard output")
     rob.add_argument("--plot", metavar="PNG", help="also draw the signals and the robustness")
     rob.set_defaults(handler=_robustness_command)
+
+    experiment = commands.add_parser(
+        "experiment",
+        help="train every arm over many seeds and compare them (a case study of the paper)",
+        description="Run a case study: every reward arm × seed, in parallel processes, "
+        "resumable (finished runs are kept; run the same command again to continue), then "
+        "write the figure and a report with 95%% confidence intervals into the output folder.",
+    )
+    experiment.add_argument("case", choices=["cartpole"], help="the case study")
+    experiment.add_argument("--config", help="TOML file overriding the defaults (the paper's values)")
+    experiment.add_argument("--seeds", type=int, help="seeds per arm")
+    experiment.add_argument("--steps", type=int, help="environment steps per run")
+    experiment.add_argument("--workers", type=int, help="parallel runs")
+    experiment.add_argument("--arms", help="comma-separated arms, e.g. vanilla,bhnr")
+    experiment.add_argument("--eval-every", type=int, help="env steps between evaluations")
+    experiment.add_argument("--out", help="output folder (default runs/CASE)")
+    experiment.set_defaults(handler=_experiment_command)
 
     demo = commands.add_parser(
         "demo", help="the paper's Example 1 and the cart-pole spec on real traces"

@@ -1,11 +1,14 @@
 """The per-sub-environment history that reward delivery reads, and the labeller protocol.
 
 A :class:`History` keeps, for each of ``n`` sub-environments, a ring of its newest samples in
-the current episode (signals, environment reward, the caller's payload, termination flags) and
-how many of its newest steps have no reward yet (``open``). A *labeller* looks at it after each
-new step and rewards the oldest open steps of the sub-environments whose rewards are complete.
-Rewards are batched over sub-environments whose windows have one length, so lockstep vector
-environments cost one evaluation per step at most.
+the current episode (the signals and the caller's payload) and how many of its newest steps
+have no reward yet (``open``). A *labeller* looks at it after each new step and rewards the
+oldest open steps of the sub-environments whose rewards are complete. Rewards are batched over
+sub-environments whose windows have one length, so lockstep vector environments cost one
+evaluation per step at most.
+
+Only a sub-environment's newest step can end its episode, and such a step is rewarded at once,
+so termination flags and environment rewards need no ring: they are those of the current step.
 """
 
 from __future__ import annotations
@@ -50,7 +53,9 @@ class History:
         length: ``(n,)`` samples of the current episode held (at most ``capacity``).
         cut: ``(n,)`` whether the sub-environment's samples stop after its newest one (episode
             end, or a boundary such as the end of a rollout): its open steps must be rewarded.
+        any_cut: whether ``cut`` has any True entry (saves labellers a pass over it).
         episode_end: ``(n,)`` whether the newest sample ends the episode.
+        env_rewards: ``(n,)`` the environment's rewards of the newest step.
     """
 
     def __init__(self, n_envs: int, memory: int | None) -> None:
@@ -58,58 +63,56 @@ class History:
         self.growable = memory is None
         self.capacity = _GROWABLE_START if memory is None else memory
         self.samples: dict[str, NDArray[np.float64]] = {}
-        self.env_rewards = np.zeros((n_envs, self.capacity))
         self.payloads = np.empty((n_envs, self.capacity), dtype=object)
-        self.terminated = np.zeros((n_envs, self.capacity), dtype=bool)
-        self.truncated = np.zeros((n_envs, self.capacity), dtype=bool)
         self.cursor = np.zeros(n_envs, dtype=np.intp)  # the column the next sample goes to
+        self.lockstep = True  # every cursor equal (no sub-env skipped a step)
         self.open = np.zeros(n_envs, dtype=np.intp)
         self.length = np.zeros(n_envs, dtype=np.intp)
         self.cut = np.zeros(n_envs, dtype=bool)
+        self.any_cut = False
         self.episode_end = np.zeros(n_envs, dtype=bool)
+        self.env_rewards = np.zeros(n_envs)
 
     def append(
         self,
-        envs: IntArray,
+        envs: IntArray | None,
         samples: Mapping[str, NDArray[np.float64]],
-        env_rewards: FloatArray,
         payloads: NDArray[np.object_],
-        terminated: NDArray[np.bool_],
-        truncated: NDArray[np.bool_],
     ) -> None:
-        """Add one step for each of ``envs``; the other arguments have one row per sub-env."""
-        if self.growable and (self.length[envs] >= self.capacity).any():
+        """Add one step for each of ``envs`` (None: every sub-environment); ``samples`` and
+        ``payloads`` have one row per sub-environment."""
+        if self.growable and (self.length >= self.capacity).any():
             self._grow()
-        cols = self.cursor[envs]
+        if envs is None and self.lockstep:
+            # Every sub-env writes the same column: plain indexing, the common fast path.
+            column = int(self.cursor[0])
+            where: tuple[Any, Any] = (slice(None), column)
+            pick: Any = slice(None)
+            self.cursor.fill((column + 1) % self.capacity)
+        else:
+            where, pick = (envs, self.cursor[envs]), envs
+            self.cursor[pick] = (self.cursor[pick] + 1) % self.capacity
+            self.lockstep = bool((self.cursor == self.cursor[0]).all())
         for name, sample in samples.items():
             if name not in self.samples:
                 self.samples[name] = np.zeros((self.n_envs, self.capacity, *sample.shape[1:]))
-            self.samples[name][envs, cols] = sample[envs]
-        self.env_rewards[envs, cols] = env_rewards[envs]
-        self.payloads[envs, cols] = payloads[envs]
-        self.terminated[envs, cols] = terminated[envs]
-        self.truncated[envs, cols] = truncated[envs]
-        self.cursor[envs] = (cols + 1) % self.capacity
-        self.length[envs] = np.minimum(self.length[envs] + 1, self.capacity)
-        self.open[envs] += 1
-        # Holds while the labeller's max_delay is below its memory (checked by the recorder).
-        assert (self.open <= self.capacity).all(), "open steps were overwritten"
+            self.samples[name][where] = sample[pick]
+        self.payloads[where] = payloads[pick]
+        self.length[pick] += 1
+        np.minimum(self.length, self.capacity, out=self.length)
+        self.open[pick] += 1
 
-    def columns(self, envs: IntArray, start_back: IntArray | int, count: int) -> IntArray:
-        """Ring columns, shape ``(len(envs), count)``, from ``start_back`` samples before the
-        newest's successor: ``start_back=L, count=L`` gives the last L samples, oldest first."""
-        back = np.reshape(start_back, (-1, 1))
-        return (self.cursor[envs, None] - back + np.arange(count)) % self.capacity  # type: ignore[no-any-return]
+    def columns(self, envs: IntArray, back: IntArray | int, count: int) -> IntArray:
+        """Ring columns, shape ``(len(envs), count)``, starting ``back`` samples before the
+        newest's successor: ``back=L, count=L`` gives the last L samples, oldest first."""
+        start = self.cursor[envs, None] - np.reshape(back, (-1, 1))
+        return (start + np.arange(count)) % self.capacity  # type: ignore[no-any-return]
 
     def window(self, envs: IntArray, length: int) -> dict[str, NDArray[np.float64]]:
         """The last ``length`` samples of each of ``envs``: ``(len(envs), length, ...)``."""
         cols = self.columns(envs, length, length)
         rows = envs[:, None]
         return {name: ring[rows, cols] for name, ring in self.samples.items()}
-
-    def newest_env_rewards(self, envs: IntArray) -> FloatArray:
-        """The environment's reward of each of ``envs``' newest step: ``(len(envs),)``."""
-        return self.env_rewards[envs, (self.cursor[envs] - 1) % self.capacity]  # type: ignore[no-any-return]
 
     def end_episodes(self, envs: IntArray) -> None:
         """Forget the episode history of ``envs`` (their open steps must be rewarded)."""
@@ -119,21 +122,19 @@ class History:
     def _grow(self) -> None:
         # Unroll each ring oldest-first into one twice as long.
         old = self.capacity
-        cols = self.columns(np.arange(self.n_envs), old, old)
-        rows = np.arange(self.n_envs)[:, None]
+        every = np.arange(self.n_envs)
+        cols, rows = self.columns(every, old, old), every[:, None]
         self.capacity = 2 * old
 
         def grown(ring: NDArray[Any]) -> NDArray[Any]:
             new = np.zeros((self.n_envs, self.capacity, *ring.shape[2:]), dtype=ring.dtype)
-            if ring.dtype == object:
-                new.fill(None)
             new[:, :old] = ring[rows, cols]
             return new
 
         self.samples = {name: grown(ring) for name, ring in self.samples.items()}
-        self.env_rewards, self.payloads = grown(self.env_rewards), grown(self.payloads)
-        self.terminated, self.truncated = grown(self.terminated), grown(self.truncated)
+        self.payloads = grown(self.payloads)
         self.cursor[:] = old
+        self.lockstep = True
 
 
 def by_length(envs: IntArray, lengths: IntArray) -> Iterator[tuple[int, IntArray]]:

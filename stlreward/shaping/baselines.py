@@ -97,7 +97,7 @@ class EnvReward(CausalShaper):
     def label(self, history: History) -> Labels:
         envs = np.flatnonzero(history.open)
         if envs.size:
-            yield envs, history.newest_env_rewards(envs)[:, None]
+            yield envs, history.env_rewards[envs, None]
 
     def __repr__(self) -> str:
         return "EnvReward()"

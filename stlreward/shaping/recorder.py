@@ -183,7 +183,7 @@ class PartialSignalRecorder:
             terminated: ``(num_envs,)`` the step ended its episode by termination.
             truncated: ``(num_envs,)`` the step ended its episode by truncation (time limit).
             infos: passed to the signal map's functions.
-            env_rewards: ``(num_envs,)`` the environment's rewards (needed by EnvReward).
+            env_rewards: ``(num_envs,)`` the environment's rewards (read by EnvReward only).
             payloads: one object per sub-environment, handed back with the step's reward (e.g.
                 ``(obs, action)``), or one object for all; default: each sub-environment's
                 step index (0, 1, 2, ...).
@@ -201,8 +201,6 @@ class PartialSignalRecorder:
         history = self._history
         done_term = self._per_env(terminated, "terminated", bool)
         done_trunc = self._per_env(truncated, "truncated", bool)
-        stepped = np.ones(self.num_envs, dtype=bool) if active is None else (
-            self._per_env(active, "active", bool))  # fmt: skip
         samples = self.signal_map(next_obs, infos, self.shaper.signals)
         for name, sample in samples.items():
             if sample.shape[:1] != (self.num_envs,):
@@ -210,25 +208,26 @@ class PartialSignalRecorder:
                     f"signal {name!r} has shape {sample.shape}; one row per sub-environment "
                     f"(num_envs={self.num_envs}) was expected"
                 )
-        if env_rewards is None and getattr(self.shaper, "needs_env_rewards", False):
-            raise ValueError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
-        rewards = (
-            np.zeros(self.num_envs)
-            if env_rewards is None
-            else self._per_env(env_rewards, "env_rewards", np.float64)
-        )
-        envs = np.flatnonzero(stepped)
-        history.append(
-            envs, samples, rewards, self._payloads(payloads), done_term, done_trunc
-        )
-        self._steps[envs] += 1
-        ended = (done_term | done_trunc) & stepped
-        history.cut[:] = ended
-        history.episode_end[:] = ended
-        delivery = self._deliver()
+        if getattr(self.shaper, "needs_env_rewards", False):
+            if env_rewards is None:
+                raise ValueError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
+            history.env_rewards = self._per_env(env_rewards, "env_rewards", np.float64)
+        ended = done_term | done_trunc
+        envs = None
+        if active is not None:
+            stepped = self._per_env(active, "active", bool)
+            envs = np.flatnonzero(stepped)
+            ended &= stepped
+        history.append(envs, samples, self._payloads(payloads))
+        self._steps[slice(None) if envs is None else envs] += 1
+        if not ended.any():
+            return self._deliver()
+        history.cut[:] = history.episode_end[:] = ended
+        history.any_cut = True
+        delivery = self._deliver(done_term & ended, done_trunc & ended)
         history.end_episodes(np.flatnonzero(ended))
-        history.cut[:] = False
-        history.episode_end[:] = False
+        history.cut[:] = history.episode_end[:] = False
+        history.any_cut = False
         return delivery
 
     def flush(self, envs: ArrayLike | None = None, *, end_episodes: bool = False) -> Delivery:
@@ -246,41 +245,56 @@ class PartialSignalRecorder:
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[slice(None) if envs is None else np.asarray(envs, dtype=np.intp)] = True
         history.cut[:] = mask
+        history.any_cut = True
         delivery = self._deliver()
         if end_episodes:
             history.end_episodes(np.flatnonzero(mask))
         history.cut[:] = False
+        history.any_cut = False
         return delivery
 
-    def _deliver(self) -> Delivery:
+    def _deliver(
+        self,
+        terminated: NDArray[np.bool_] | None = None,
+        truncated: NDArray[np.bool_] | None = None,
+    ) -> Delivery:
+        """Reward the complete steps; ``terminated``/``truncated`` flag newest steps that end
+        their episodes (only the newest step of a sub-environment can)."""
         history = self._history
         # Collect every label before moving the open counts the labeller reads.
         labels = list(self.labeller.label(history))
+        if not labels:
+            return _EMPTY
         parts = []
         for envs, rewards in labels:
             count = rewards.shape[1]
             cols = history.columns(envs, history.open[envs], count)
-            rows = envs[:, None]
-            terminated = history.terminated[rows, cols]
-            if self.terminal_reward is not None and terminated.any():
-                rewards = np.where(terminated, self.terminal_reward, rewards)
+            flags = []
+            for ends in (terminated, truncated):
+                flag = np.zeros(rewards.shape, dtype=bool)
+                if ends is not None:  # the last step of a group is the newest if none stays open
+                    flag[:, -1] = ends[envs] & (history.open[envs] == count)
+                flags.append(flag)
+            if self.terminal_reward is not None and flags[0].any():
+                rewards = np.where(flags[0], self.terminal_reward, rewards)
             parts.append((
                 np.repeat(envs, count),
-                history.payloads[rows, cols].ravel(),
+                history.payloads[envs[:, None], cols].ravel(),
                 rewards.ravel().astype(np.float64, copy=False),
-                terminated.ravel(),
-                history.truncated[rows, cols].ravel(),
+                flags[0].ravel(),
+                flags[1].ravel(),
             ))  # fmt: skip
             history.open[envs] -= count
-        assert not history.open[history.cut].any(), "a cut left steps without a reward"
+        assert not (history.any_cut and history.open[history.cut].any()), "a cut left steps open"
         if len(parts) == 1:
             return Delivery(*parts[0])
-        if not parts:
-            return _EMPTY
         return Delivery(*(np.concatenate(column) for column in zip(*parts, strict=True)))
 
     def _per_env(self, value: ArrayLike, name: str, dtype: Any) -> NDArray[Any]:
-        array = np.asarray(value, dtype=dtype).reshape(-1)
+        array = np.asarray(value, dtype=dtype)
+        if array.shape == (self.num_envs,):
+            return array
+        array = array.reshape(-1)
         if array.shape != (self.num_envs,):
             raise ValueError(
                 f"{name} needs one entry per sub-environment (num_envs={self.num_envs}), "
@@ -325,7 +339,10 @@ class _Slices:
 
     def label(self, history: History) -> Labels:
         open_ = history.open
-        yield from self._whole_open(history, (open_ == self.length) | (history.cut & (open_ > 0)))
+        if history.any_cut:
+            yield from self._whole_open(history, (open_ == self.length) | (history.cut & (open_ > 0)))
+        elif open_.max() == self.length:
+            yield from self._whole_open(history, open_ == self.length)
 
     def _whole_open(self, history: History, due: NDArray[np.bool_]) -> Labels:
         """Every open step of the ``due`` sub-environments, from one window of its open steps."""
@@ -338,10 +355,12 @@ class _Sliding(_Slices):
     """BHNR on a window of ``length`` steps ahead of each step, cut at the episode's end."""
 
     def label(self, history: History) -> Labels:
-        full = np.flatnonzero((history.open == self.length) & ~history.cut)
-        if full.size:
-            yield full, self.shaper.rewards(history.window(full, self.length))[:, :1]
-        yield from self._whole_open(history, history.cut & (history.open > 0))
+        if history.open.max() == self.length:
+            full = np.flatnonzero((history.open == self.length) & ~history.cut)
+            if full.size:
+                yield full, self.shaper.rewards(history.window(full, self.length))[:, :1]
+        if history.any_cut:
+            yield from self._whole_open(history, history.cut & (history.open > 0))
 
 
 def _labeller(shaper: Shaper, partial_length: int | None, sliding: bool) -> Labeller:

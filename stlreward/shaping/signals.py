@@ -116,6 +116,8 @@ class SignalMap:
                 f"observations need shape (*batch, obs_dim); received a scalar {observations!r}"
             )
         batch = observations.shape[:-1]
+        # One conversion, then each index or slice source is a view of it.
+        as_float = np.asarray(observations, dtype=np.float64)
         out: dict[str, NDArray[np.float64]] = {}
         for name in self.sources if names is None else names:
             source = self.sources[name]
@@ -129,7 +131,7 @@ class SignalMap:
                     )
             else:
                 try:
-                    value = np.asarray(observations[..., source], dtype=np.float64)
+                    value = as_float[..., source]
                 except IndexError:
                     raise SignalShapeError(
                         f"signal {name!r} reads observation index {source!r}, outside "

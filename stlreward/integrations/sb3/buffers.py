@@ -220,9 +220,10 @@ class STLReplayBuffer(ReplayBuffer):
         return rows, envs
 
     def _cut_jumps(self, obs: NDArray[Any]) -> None:
-        if self._last_next_obs is None:
+        differs = np.asarray(obs) != self._last_next_obs
+        if self._last_next_obs is None or not differs.any():
             return
-        changed = (np.asarray(obs) != self._last_next_obs).reshape(self.n_envs, -1).any(axis=1)
+        changed = differs.reshape(self.n_envs, -1).any(axis=1)
         jumped = np.flatnonzero(changed & ~self._last_done)
         if jumped.size:
             self._store(self.recorder.flush(jumped, end_episodes=True))
@@ -402,5 +403,7 @@ def _terminations(
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Split SB3's ``dones`` into terminations and truncations (``TimeLimit.truncated``)."""
     done = np.asarray(dones, dtype=bool).reshape(-1)
+    if not done.any():
+        return done, done
     truncated = done & np.array([info.get("TimeLimit.truncated", False) for info in infos])
     return done & ~truncated, truncated

@@ -1,0 +1,353 @@
+"""Case study 1 (paper, Sec. V-A): cart-pole with Double DQN, STL-shaped against vanilla.
+
+Every arm trains the same learner with the same hyperparameters on Gymnasium's ``CartPole-v1``;
+only the reward the learner sees differs:
+
+* ``vanilla``: the paper's eq. (4), +1 per step and −10 when the episode terminates (the pole
+  falls or the cart leaves the track; the time limit at 500 steps is a truncation, not a failure).
+* ``bhnr``: BHNR rewards of spec (5), ``G(F(|ẋ| < 0.01) ∧ |θ| < 2° ∧ |x| < 0.5)``, filtering
+  semantics, partial signals of 15 steps (Table I), delivered by ``STLReplayBuffer``.
+* ``tltl``: the robustness of the whole episode at its last step (Li, Vasile & Belta).
+* ``past_window``: the robustness of the last w steps, as public re-implementations do.
+
+Each run logs its training episodes (``episodes.csv``), periodic evaluations (``eval.csv``) and
+TensorBoard scalars (``tb/``), and returns the final evaluation's metrics on held-out episodes:
+length, satisfaction of spec (5) under classical semantics, the cart's drift, and the time
+share inside |θ| < 2° and |x| < 0.5.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.report import Metric, write_report
+from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
+from stlreward.integrations.sb3 import DoubleDQN, STLReplayBuffer
+from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
+from stlreward.semantics import robustness
+from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
+
+__all__ = [
+    "ARMS",
+    "CartPoleConfig",
+    "EvaluationConfig",
+    "LearnerConfig",
+    "ShapingConfig",
+    "evaluate",
+    "run_experiment",
+    "run_specs",
+    "train",
+]
+
+ENV_ID = "CartPole-v1"
+DT = 0.02  # CartPole-v1's integration step tau, in seconds
+SPEC = "G(F(abs(x_dot) < 0.01) & abs(theta) < 2 deg & abs(x) < 0.5)"
+SIGNALS = {"x": 0, "x_dot": 1, "theta": 2, "theta_dot": 3}
+ARMS = ("vanilla", "bhnr", "tltl", "past_window")
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Double DQN: Table I of the paper, and the settings it leaves open."""
+
+    gamma: float = 0.95
+    """discount factor (Table I)"""
+    learning_rate: float = 1e-3
+    """Adam learning rate (Table I)"""
+    buffer_size: int = 2000
+    """uniform replay memory (Table I)"""
+    target_update: int = 15
+    """target network sync period (Table I), in units of ``target_update_unit``"""
+    target_update_unit: str = "episodes"
+    """'episodes' or 'steps': Table I does not say; see docs/results/table1-reading.md"""
+    loss: str = "mse"
+    """'mse' or 'huber' (SB3's default, under which Table I's settings diverge)"""
+    net_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the ReLU MLP"""
+    batch_size: int = 64
+    learning_starts: int = 100
+    train_freq: int = 1
+    """env steps between gradient steps"""
+    exploration_fraction: float = 0.1
+    exploration_final_eps: float = 0.05
+
+
+@dataclass(frozen=True)
+class ShapingConfig:
+    """The STL arms' rewards."""
+
+    spec: str = SPEC
+    """spec (5) of the paper"""
+    semantics: str = "filtering"
+    """the paper uses the filtering semantics (+, ×, 1, 0) for cart-pole"""
+    partial_length: int = 15
+    """τ_p, steps per partial signal (Table I)"""
+    past_window: int = 15
+    """w of the past_window baseline"""
+    terminal_reward: float | str = "worst"
+    """reward of a terminating step: 'worst' (⊥, 0 under filtering) or a number"""
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Deterministic evaluation on fixed, held-out episodes."""
+
+    episodes: int = 20
+    """episodes per evaluation (fixed seeds, the same for every arm and run)"""
+    every: int = 5000
+    """env steps between evaluations during training (0: only at the end)"""
+    seed: int = 1_000_000
+    """first evaluation episode's seed; training seeds are small, so these are held out"""
+    solved_length: float = 475.0
+    """an evaluation with at least this mean episode length counts as solving"""
+    solved_consecutive: int = 2
+    """steps-to-solve: the first of this many consecutive solving evaluations"""
+
+
+@dataclass(frozen=True)
+class CartPoleConfig:
+    """The whole experiment: arms × seeds, each a run of ``steps`` env steps."""
+
+    arms: tuple[str, ...] = ARMS
+    seeds: int = 10
+    steps: int = 50_000
+    workers: int = 2
+    """parallel runs (processes with one torch thread each)"""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+
+    def __post_init__(self) -> None:
+        unknown = [arm for arm in self.arms if arm not in ARMS]
+        if unknown:
+            raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
+        if self.learner.target_update_unit not in ("episodes", "steps"):
+            raise ConfigError(
+                "learner.target_update_unit must be 'episodes' or 'steps', received "
+                f"{self.learner.target_update_unit!r}"
+            )
+        if self.seeds < 1 or self.steps < 1:
+            raise ConfigError(f"seeds and steps must be positive, received {self.seeds}, {self.steps}")
+
+
+def run_specs(config: CartPoleConfig) -> list[RunSpec]:
+    """One run per arm and seed; each carries the whole config, so its folder reproduces it."""
+    params = to_mapping(config)
+    for key in ("arms", "seeds", "workers"):
+        params.pop(key)
+    return [
+        RunSpec("cartpole", arm, seed, params) for arm in config.arms for seed in range(config.seeds)
+    ]
+
+
+# ----------------------------------------------------------------------------------------------
+# One run
+
+
+class VanillaReward(gym.Wrapper):  # type: ignore[type-arg]
+    """Eq. (4): +1 per step, −10 when the episode terminates (not when it is truncated)."""
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, _, terminated, truncated, info = self.env.step(action)
+        return obs, (-10.0 if terminated else 1.0), terminated, truncated, info
+
+
+def make_env(seed: int) -> gym.Env:  # type: ignore[type-arg]
+    """CartPole-v1 with the vanilla reward (4), the same for every arm: the STL arms' buffers
+    replace the reward, and SB3's Monitor logs the vanilla return for all of them."""
+    env = VanillaReward(gym.make(ENV_ID))
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    return env
+
+
+def _shaper(arm: str, shaping: ShapingConfig) -> Any:
+    terminal = shaping.terminal_reward
+    if arm == "vanilla":
+        return EnvReward()
+    if arm == "bhnr":
+        return BHNR(shaping.spec, shaping.semantics, DT, terminal_reward=terminal)
+    if arm == "tltl":
+        return EpisodeRobustness(shaping.spec, shaping.semantics, DT)
+    return PastWindowRobustness(
+        shaping.spec, window=shaping.past_window, semantics=shaping.semantics, dt=DT,
+        terminal_reward=terminal,
+    )
+
+
+def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
+    """Train one arm and seed; log to the run's folder; return the final evaluation's metrics."""
+    config = from_mapping(CartPoleConfig, {**spec.params, "arms": [spec.arm], "seeds": 1})
+    learner, evaluation = config.learner, config.evaluation
+    by_episodes = learner.target_update_unit == "episodes"
+    model = DoubleDQN(
+        "MlpPolicy",
+        make_env(spec.seed),
+        loss=learner.loss,
+        gamma=learner.gamma,
+        learning_rate=learner.learning_rate,
+        buffer_size=learner.buffer_size,
+        batch_size=learner.batch_size,
+        learning_starts=learner.learning_starts,
+        train_freq=learner.train_freq,
+        exploration_fraction=learner.exploration_fraction,
+        exploration_final_eps=learner.exploration_final_eps,
+        # SB3 counts target updates in env steps; "never" when syncing by episodes instead.
+        target_update_interval=2**62 if by_episodes else learner.target_update,
+        policy_kwargs={"net_arch": list(learner.net_arch), "activation_fn": torch.nn.ReLU},
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs={
+            "shaper": _shaper(spec.arm, config.shaping),
+            "signal_map": SIGNALS,
+            "partial_length": config.shaping.partial_length,
+        },
+        tensorboard_log=str(context.dir / "tb"),
+        seed=spec.seed,
+        verbose=0,
+    )
+
+    evaluations: list[dict[str, float]] = []
+
+    class Progress(BaseCallback):
+        def _on_step(self) -> bool:
+            step = self.num_timesteps
+            if evaluation.every and step % evaluation.every == 0 and step < config.steps:
+                evaluations.append({"step": step, **_summary(evaluate(self.model, evaluation))})
+                for key, value in evaluations[-1].items():
+                    self.logger.record(f"eval/{key}", value)
+            context.progress(step, config.steps)
+            return True
+
+    callbacks: list[BaseCallback] = [EpisodeLogger(context.dir / "episodes.csv"), Progress()]
+    if by_episodes:
+        callbacks.append(EpisodeTargetSync(learner.target_update))
+    model.learn(config.steps, callback=CallbackList(callbacks), tb_log_name="run")
+    final = evaluate(model, evaluation)
+    evaluations.append({"step": config.steps, **_summary(final)})
+    _write_rows(context.dir / "eval.csv", evaluations)
+    return {
+        **_summary(final),
+        "steps_to_solve": _steps_to_solve(evaluations, evaluation),
+        "eval_lengths": final["length"].tolist(),
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Evaluation
+
+
+def evaluate(model: Any, evaluation: EvaluationConfig) -> dict[str, np.ndarray]:
+    """Run the greedy policy on the fixed evaluation episodes; per-episode metrics.
+
+    Returns:
+        Arrays of shape ``(episodes,)``: ``length``; ``satisfied`` (1 where spec (5) holds under
+        classical semantics, ρ > 0); ``drift_x`` and ``drift_x_dot`` (mean |x| and |ẋ| over the
+        last 100 steps); ``inside`` (share of steps with |θ| < 2° and |x| < 0.5).
+    """
+    envs = [gym.make(ENV_ID) for _ in range(evaluation.episodes)]
+    obs = np.stack([env.reset(seed=evaluation.seed + i)[0] for i, env in enumerate(envs)])
+    traces: list[list[np.ndarray]] = [[] for _ in envs]
+    active = np.ones(len(envs), dtype=bool)
+    while active.any():
+        # One batched forward pass for all episodes still running.
+        actions, _ = model.predict(obs[active], deterministic=True)
+        for i, action in zip(np.flatnonzero(active), actions, strict=True):
+            obs[i], _, terminated, truncated, _ = envs[i].step(int(action))
+            traces[i].append(obs[i].copy())  # a step's sample is the state its action reached
+            active[i] = not (terminated or truncated)
+    metrics = [_episode_metrics(np.asarray(trace, dtype=np.float64)) for trace in traces]
+    return {key: np.array([m[key] for m in metrics]) for key in metrics[0]}
+
+
+def _episode_metrics(states: np.ndarray) -> dict[str, float]:
+    signals = {name: states[:, index] for name, index in SIGNALS.items()}
+    rho = robustness(SPEC, signals, "classical", DT)[0]
+    tail = states[-100:]
+    inside = (np.abs(states[:, 2]) < math.radians(2)) & (np.abs(states[:, 0]) < 0.5)
+    return {
+        "length": float(len(states)),
+        "satisfied": float(rho > 0),
+        "drift_x": float(np.abs(tail[:, 0]).mean()),
+        "drift_x_dot": float(np.abs(tail[:, 1]).mean()),
+        "inside": float(inside.mean()),
+    }
+
+
+def _summary(metrics: dict[str, np.ndarray]) -> dict[str, float]:
+    return {key: float(values.mean()) for key, values in metrics.items()}
+
+
+def _steps_to_solve(evaluations: list[dict[str, float]], evaluation: EvaluationConfig) -> float | None:
+    streak = 0
+    for index, row in enumerate(evaluations):
+        streak = streak + 1 if row["length"] >= evaluation.solved_length else 0
+        if streak == evaluation.solved_consecutive:
+            return evaluations[index - streak + 1]["step"]
+    return None
+
+
+def _write_rows(path: Path, rows: list[dict[str, float]]) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+# ----------------------------------------------------------------------------------------------
+# The experiment: runs, then the figure and the table
+
+
+METRICS = (
+    Metric("length", "eval. episode length"),
+    Metric("satisfied", "spec (5) satisfied, %", scale=100.0),
+    Metric("drift_x", "mean abs(x), last 100 steps", "{:.3f}"),
+    Metric("drift_x_dot", "mean abs(x_dot), last 100 steps", "{:.3f}"),
+    Metric("inside", "time in abs(θ)<2° and abs(x)<0.5, %", scale=100.0),
+    Metric("steps_to_solve", "steps to solve", "{:.0f}"),
+)
+PANELS = (
+    ("length", "evaluation episode length (20 fixed episodes)"),
+    ("drift_x", "cart drift: mean |x| over the last 100 steps"),
+)
+
+
+def run_experiment(
+    config: CartPoleConfig, out: str | Path, command: str = "", quiet: bool = False
+) -> Path:
+    """Run (or resume) every arm × seed, then write the figure and ``report.md`` into ``out``.
+
+    Returns:
+        The path of ``report.md``.
+    """
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(root / "config.json", to_mapping(config))
+    run_all(run_specs(config), f"{__name__}:train", root, workers=config.workers, quiet=quiet)
+    figure, table = write_report(
+        root, METRICS, PANELS, config.steps,
+        f"CartPole-v1, Double DQN: vanilla reward (4) against STL-shaped rewards of spec (5)",
+        "cartpole.png",
+        order=ARMS,
+    )
+    report = root / "report.md"
+    report.write_text(
+        "# Cart-pole: Double DQN, vanilla against STL-shaped rewards\n\n"
+        + (f"Command: `{command}`\n\n" if command else "")
+        + f"Config: `{root / 'config.json'}`. Each cell: mean [95 % CI] over seeds; evaluation on "
+        f"{config.evaluation.episodes} fixed held-out episodes with the greedy policy. Steps to "
+        f"solve: the first of {config.evaluation.solved_consecutive} consecutive evaluations "
+        f"with mean length >= {config.evaluation.solved_length:g} (runs that solved / all).\n\n"
+        + table
+        + f"\n\n![learning curves]({figure.name})\n"
+    )
+    return report

@@ -1,0 +1,123 @@
+"""Experiment configs: typed dataclasses with the paper's values as defaults, read from TOML.
+
+A config file sets any subset of the fields, section by section (``[learner]``, ``[shaping]``,
+...); everything it leaves out keeps its default. Unknown keys are errors that name the key, its
+section and the keys known there, so a typo never silently runs the default.
+
+Example:
+    >>> from dataclasses import dataclass, field
+    >>> from stlreward.experiments.config import from_mapping
+    >>> @dataclass(frozen=True)
+    ... class Learner:
+    ...     gamma: float = 0.95
+    >>> @dataclass(frozen=True)
+    ... class Config:
+    ...     seeds: int = 10
+    ...     learner: Learner = field(default_factory=Learner)
+    >>> from_mapping(Config, {"learner": {"gamma": 0.99}})
+    Config(seeds=10, learner=Learner(gamma=0.99))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from stlreward.errors import STLError
+
+__all__ = ["ConfigError", "from_mapping", "load_config", "to_mapping"]
+
+T = TypeVar("T")
+
+
+class ConfigError(STLError, ValueError):
+    """A config file or override does not fit the experiment's settings."""
+
+
+def load_config(cls: type[T], path: str | Path | None = None) -> T:
+    """The config of type ``cls``: defaults, updated from the TOML file at ``path`` if given.
+
+    Raises:
+        ConfigError: the file is not valid TOML, or has an unknown key or a value of the wrong
+            type (the message names it).
+        FileNotFoundError: no such file.
+    """
+    if path is None:
+        return cls()
+    with open(path, "rb") as handle:
+        try:
+            data = tomllib.load(handle)
+        except tomllib.TOMLDecodeError as error:
+            raise ConfigError(f"{path}: {error}") from None
+    return from_mapping(cls, data, where=str(path))
+
+
+def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -> T:
+    """Build ``cls`` (a dataclass, possibly nested) from a mapping, checking keys and types."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(fields))}"
+        )
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for name, value in data.items():
+        values[name] = _convert(hints[name], value, f"{where}: {name}")
+    return cls(**values)
+
+
+def _convert(hint: Any, value: Any, where: str) -> Any:
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where} is a section (a table), received {value!r}")
+        return from_mapping(hint, value, where)  # type: ignore[arg-type]
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        for option in typing.get_args(hint):
+            try:
+                return _convert(option, value, where)
+            except ConfigError:
+                continue
+        raise ConfigError(f"{where} must be {_describe(hint)}, received {value!r}")
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where} must be a list, received {value!r}")
+        (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
+        return tuple(_convert(item, v, where) for v in value)
+    if origin is typing.Literal:
+        if value not in typing.get_args(hint):
+            raise ConfigError(f"{where} must be one of {typing.get_args(hint)}, received {value!r}")
+        return value
+    if hint is type(None):
+        if value is not None:
+            raise ConfigError(f"{where} must be empty, received {value!r}")
+        return None
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if not isinstance(value, hint) or (hint is int and isinstance(value, bool)):
+        raise ConfigError(f"{where} must be {_describe(hint)}, received {value!r}")
+    return value
+
+
+def _describe(hint: Any) -> str:
+    return getattr(hint, "__name__", str(hint))
+
+
+def to_mapping(config: Any) -> dict[str, Any]:
+    """A config as plain JSON/TOML values (tuples become lists)."""
+    data: dict[str, Any] = dataclasses.asdict(config)
+
+    def plain(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        if isinstance(value, list | tuple):
+            return [plain(v) for v in value]
+        return value
+
+    return {k: plain(v) for k, v in data.items()}
