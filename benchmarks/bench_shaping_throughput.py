@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -85,6 +86,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs per arm, alternating")
     args = parser.parse_args()
     th.set_num_threads(1)
+    # The paper's PPO minibatch (32) does not divide its rollout (100 steps x 4 workers).
+    warnings.filterwarnings("ignore", message="You have specified a mini-batch size")
     print(f"CartPole-v1, spec {SPEC}, one torch thread")
     if args.dqn_steps > 0:
         compare("DQN", _dqn, args.dqn_steps, args.repeats)

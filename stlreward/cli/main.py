@@ -11,6 +11,7 @@ import argparse
 import csv
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ def _experiment_command(args: argparse.Namespace) -> int:
     from stlreward.experiments.config import load_config
 
     config = load_config(cartpole.CartPoleConfig, args.config)
-    overrides = {
+    overrides: dict[str, Any] = {
         key: value
         for key, value in (
             ("seeds", args.seeds),
@@ -137,7 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
         "write the figure and a report with 95%% confidence intervals into the output folder.",
     )
     experiment.add_argument("case", choices=["cartpole"], help="the case study")
-    experiment.add_argument("--config", help="TOML file overriding the defaults (the paper's values)")
+    experiment.add_argument(
+        "--config", help="TOML file overriding the defaults (the paper's values)"
+    )
     experiment.add_argument("--seeds", type=int, help="seeds per arm")
     experiment.add_argument("--steps", type=int, help="environment steps per run")
     experiment.add_argument("--workers", type=int, help="parallel runs")

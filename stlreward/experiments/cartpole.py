@@ -22,7 +22,7 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, SupportsFloat
+from typing import Any, Literal, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -68,9 +68,9 @@ class LearnerConfig:
     """uniform replay memory (Table I)"""
     target_update: int = 15
     """target network sync period (Table I), in units of ``target_update_unit``"""
-    target_update_unit: str = "episodes"
+    target_update_unit: Literal["episodes", "steps"] = "episodes"
     """'episodes' or 'steps': Table I does not say; see docs/results/table1-reading.md"""
-    loss: str = "mse"
+    loss: Literal["mse", "huber"] = "mse"
     """'mse' or 'huber' (SB3's default, under which Table I's settings diverge)"""
     net_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the ReLU MLP"""
@@ -94,7 +94,7 @@ class ShapingConfig:
     """τ_p, steps per partial signal (Table I)"""
     past_window: int = 15
     """w of the past_window baseline"""
-    terminal_reward: float | str = "worst"
+    terminal_reward: float | Literal["worst"] = "worst"
     """reward of a terminating step: 'worst' (⊥, 0 under filtering) or a number"""
 
 
@@ -131,13 +131,10 @@ class CartPoleConfig:
         unknown = [arm for arm in self.arms if arm not in ARMS]
         if unknown:
             raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
-        if self.learner.target_update_unit not in ("episodes", "steps"):
-            raise ConfigError(
-                "learner.target_update_unit must be 'episodes' or 'steps', received "
-                f"{self.learner.target_update_unit!r}"
-            )
         if self.seeds < 1 or self.steps < 1:
-            raise ConfigError(f"seeds and steps must be positive, received {self.seeds}, {self.steps}")
+            raise ConfigError(
+                f"seeds and steps must be positive, received {self.seeds}, {self.steps}"
+            )
 
 
 def run_specs(config: CartPoleConfig) -> list[RunSpec]:
@@ -146,7 +143,9 @@ def run_specs(config: CartPoleConfig) -> list[RunSpec]:
     for key in ("arms", "seeds", "workers"):
         params.pop(key)
     return [
-        RunSpec("cartpole", arm, seed, params) for arm in config.arms for seed in range(config.seeds)
+        RunSpec("cartpole", arm, seed, params)
+        for arm in config.arms
+        for seed in range(config.seeds)
     ]
 
 
@@ -154,7 +153,7 @@ def run_specs(config: CartPoleConfig) -> list[RunSpec]:
 # One run
 
 
-class VanillaReward(gym.Wrapper):  # type: ignore[type-arg]
+class VanillaReward(gym.Wrapper[Any, Any, Any, Any]):
     """Eq. (4): +1 per step, −10 when the episode terminates (not when it is truncated)."""
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -162,7 +161,7 @@ class VanillaReward(gym.Wrapper):  # type: ignore[type-arg]
         return obs, (-10.0 if terminated else 1.0), terminated, truncated, info
 
 
-def make_env(seed: int) -> gym.Env:  # type: ignore[type-arg]
+def make_env(seed: int) -> gym.Env[Any, Any]:
     """CartPole-v1 with the vanilla reward (4), the same for every arm: the STL arms' buffers
     replace the reward, and SB3's Monitor logs the vanilla return for all of them."""
     env = VanillaReward(gym.make(ENV_ID))
@@ -180,7 +179,10 @@ def _shaper(arm: str, shaping: ShapingConfig) -> Any:
     if arm == "tltl":
         return EpisodeRobustness(shaping.spec, shaping.semantics, DT)
     return PastWindowRobustness(
-        shaping.spec, window=shaping.past_window, semantics=shaping.semantics, dt=DT,
+        shaping.spec,
+        window=shaping.past_window,
+        semantics=shaping.semantics,
+        dt=DT,
         terminal_reward=terminal,
     )
 
@@ -287,7 +289,9 @@ def _summary(metrics: dict[str, np.ndarray]) -> dict[str, float]:
     return {key: float(values.mean()) for key, values in metrics.items()}
 
 
-def _steps_to_solve(evaluations: list[dict[str, float]], evaluation: EvaluationConfig) -> float | None:
+def _steps_to_solve(
+    evaluations: list[dict[str, float]], evaluation: EvaluationConfig
+) -> float | None:
     streak = 0
     for index, row in enumerate(evaluations):
         streak = streak + 1 if row["length"] >= evaluation.solved_length else 0
@@ -334,8 +338,11 @@ def run_experiment(
     write_json_atomic(root / "config.json", to_mapping(config))
     run_all(run_specs(config), f"{__name__}:train", root, workers=config.workers, quiet=quiet)
     figure, table = write_report(
-        root, METRICS, PANELS, config.steps,
-        f"CartPole-v1, Double DQN: vanilla reward (4) against STL-shaped rewards of spec (5)",
+        root,
+        METRICS,
+        PANELS,
+        config.steps,
+        "CartPole-v1, Double DQN: vanilla reward (4) against STL-shaped rewards of spec (5)",
         "cartpole.png",
         order=ARMS,
     )

@@ -19,7 +19,12 @@ from stlreward.experiments.stats import band, mean_ci, moving_average, step_curv
 
 __all__ = ["Metric", "load_runs", "write_report"]
 
-ARM_COLOURS = {"vanilla": "tab:blue", "bhnr": "tab:red", "tltl": "tab:green", "past_window": "tab:purple"}
+ARM_COLOURS = {
+    "vanilla": "tab:blue",
+    "bhnr": "tab:red",
+    "tltl": "tab:green",
+    "past_window": "tab:purple",
+}
 
 
 class Metric:
@@ -52,7 +57,9 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
 
 
-def _training_curves(runs: Sequence[tuple[Path, Mapping[str, Any]]], grid: np.ndarray, smooth: int) -> np.ndarray:
+def _training_curves(
+    runs: Sequence[tuple[Path, Mapping[str, Any]]], grid: np.ndarray, smooth: int
+) -> np.ndarray:
     curves = []
     for folder, _ in runs:
         log = _read_csv(folder / "episodes.csv")
@@ -63,7 +70,9 @@ def _training_curves(runs: Sequence[tuple[Path, Mapping[str, Any]]], grid: np.nd
     return np.array(curves)
 
 
-def _eval_curves(runs: Sequence[tuple[Path, Mapping[str, Any]]], key: str) -> tuple[np.ndarray, np.ndarray]:
+def _eval_curves(
+    runs: Sequence[tuple[Path, Mapping[str, Any]]], key: str
+) -> tuple[np.ndarray, np.ndarray]:
     logs = [_read_csv(folder / "eval.csv") for folder, _ in runs]
     steps = logs[0]["step"]
     if any(len(log["step"]) != len(steps) for log in logs):
@@ -80,7 +89,9 @@ def _format_ci(values: Sequence[float], metric: Metric) -> str:
     return f"{metric.fmt.format(mean)} [{metric.fmt.format(low)}, {metric.fmt.format(high)}]"
 
 
-def results_table(arms: Mapping[str, Sequence[tuple[Path, Mapping[str, Any]]]], metrics: Sequence[Metric]) -> str:
+def results_table(
+    arms: Mapping[str, Sequence[tuple[Path, Mapping[str, Any]]]], metrics: Sequence[Metric]
+) -> str:
     """A Markdown table: one row per arm, mean [95 % CI] over seeds for each metric."""
     lines = [
         "| arm | seeds | " + " | ".join(m.label for m in metrics) + " |",

@@ -146,7 +146,7 @@ def _execute(function: str | RunFunction, spec: RunSpec, directory: str) -> dict
     try:
         result = dict(_resolve(function)(spec, RunContext(spec, run_dir)))
     except Exception as error:  # a failed run is recorded and does not stop the others
-        record = {
+        record: dict[str, Any] = {
             "spec": spec.to_json(),
             "error": f"{type(error).__name__}: {error}",
             "traceback": traceback.format_exc(),

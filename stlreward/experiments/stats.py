@@ -10,8 +10,6 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -30,7 +28,7 @@ def mean_ci(values: ArrayLike, confidence: float = 0.95) -> tuple[float, float, 
     Returns:
         ``(mean, low, high)``.
     """
-    from scipy import stats
+    from scipy import stats  # type: ignore[import-untyped]
 
     data = np.asarray(values, dtype=np.float64)
     data = data[~np.isnan(data)]
@@ -57,7 +55,7 @@ def band(curves: Array, confidence: float = 0.95) -> tuple[Array, Array, Array]:
     return mean, low, high
 
 
-def moving_average(values: Sequence[float], window: int) -> Array:
+def moving_average(values: ArrayLike, window: int) -> Array:
     """Mean of each value and the ``window - 1`` before it (fewer at the start)."""
     data = np.asarray(values, dtype=np.float64)
     if data.size == 0:

@@ -77,30 +77,45 @@ class History:
         self,
         envs: IntArray | None,
         samples: Mapping[str, NDArray[np.float64]],
-        payloads: NDArray[np.object_],
+        payloads: NDArray[np.object_] | Any,
     ) -> None:
-        """Add one step for each of ``envs`` (None: every sub-environment); ``samples`` and
-        ``payloads`` have one row per sub-environment."""
+        """Add one step for each of ``envs`` (None: every sub-environment).
+
+        Args:
+            envs: the sub-environments that stepped.
+            samples: name to one sample per sub-environment, ``(n, ...)``.
+            payloads: one object per sub-environment (an object array of shape ``(n,)``), or
+                any other value, stored for every one.
+        """
         if self.growable and (self.length >= self.capacity).any():
             self._grow()
+        per_env = isinstance(payloads, np.ndarray)
         if envs is None and self.lockstep:
             # Every sub-env writes the same column: plain indexing, the common fast path.
             column = int(self.cursor[0])
-            where: tuple[Any, Any] = (slice(None), column)
-            pick: Any = slice(None)
+            for name, sample in samples.items():
+                self._ring(name, sample)[:, column] = sample
+            self.payloads[:, column] = payloads
             self.cursor.fill((column + 1) % self.capacity)
+            self.length += 1
+            self.open += 1
         else:
-            where, pick = (envs, self.cursor[envs]), envs
-            self.cursor[pick] = (self.cursor[pick] + 1) % self.capacity
+            envs = np.arange(self.n_envs) if envs is None else envs
+            cols = self.cursor[envs]
+            for name, sample in samples.items():
+                self._ring(name, sample)[envs, cols] = sample[envs]
+            self.payloads[envs, cols] = payloads[envs] if per_env else payloads
+            self.cursor[envs] = (cols + 1) % self.capacity
             self.lockstep = bool((self.cursor == self.cursor[0]).all())
-        for name, sample in samples.items():
-            if name not in self.samples:
-                self.samples[name] = np.zeros((self.n_envs, self.capacity, *sample.shape[1:]))
-            self.samples[name][where] = sample[pick]
-        self.payloads[where] = payloads[pick]
-        self.length[pick] += 1
+            self.length[envs] += 1
+            self.open[envs] += 1
         np.minimum(self.length, self.capacity, out=self.length)
-        self.open[pick] += 1
+
+    def _ring(self, name: str, sample: NDArray[np.float64]) -> NDArray[np.float64]:
+        ring = self.samples.get(name)
+        if ring is None:
+            ring = self.samples[name] = np.zeros((self.n_envs, self.capacity, *sample.shape[1:]))
+        return ring
 
     def columns(self, envs: IntArray, back: IntArray | int, count: int) -> IntArray:
         """Ring columns, shape ``(len(envs), count)``, starting ``back`` samples before the

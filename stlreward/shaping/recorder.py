@@ -302,20 +302,20 @@ class PartialSignalRecorder:
             )
         return array
 
-    def _payloads(self, payloads: Sequence[Any] | Any) -> NDArray[np.object_]:
-        out = np.empty(self.num_envs, dtype=object)
+    def _payloads(self, payloads: Sequence[Any] | Any) -> NDArray[np.object_] | Any:
+        """An object array of one payload per sub-environment, or one payload for all."""
         if payloads is None:
-            out[:] = self._steps.tolist()
-        elif isinstance(payloads, Sequence | np.ndarray) and not isinstance(payloads, str):
-            if len(payloads) != self.num_envs:
-                raise ValueError(
-                    f"payloads needs one entry per sub-environment (num_envs={self.num_envs}), "
-                    f"received {len(payloads)}"
-                )
-            for i, payload in enumerate(payloads):  # element-wise: tuples must stay objects
-                out[i] = payload
-        else:
-            out.fill(payloads)
+            payloads = self._steps.tolist()
+        elif not isinstance(payloads, Sequence | np.ndarray) or isinstance(payloads, str):
+            return payloads
+        if len(payloads) != self.num_envs:
+            raise ValueError(
+                f"payloads needs one entry per sub-environment (num_envs={self.num_envs}), "
+                f"received {len(payloads)}"
+            )
+        out = np.empty(self.num_envs, dtype=object)
+        for i, payload in enumerate(payloads):  # element-wise: tuples must stay objects
+            out[i] = payload
         return out
 
 

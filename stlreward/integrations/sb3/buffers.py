@@ -153,7 +153,7 @@ class STLReplayBuffer(ReplayBuffer):
             # The next row's observation slot now holds this step's next observation.
             self.complete[self.pos] = False
         self._last_next_obs = np.array(next_obs)
-        self._last_done = np.asarray(done, dtype=bool).reshape(-1)
+        self._last_done = terminated | truncated
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
         """A uniform batch of complete transitions.
@@ -220,8 +220,10 @@ class STLReplayBuffer(ReplayBuffer):
         return rows, envs
 
     def _cut_jumps(self, obs: NDArray[Any]) -> None:
+        if self._last_next_obs is None:
+            return
         differs = np.asarray(obs) != self._last_next_obs
-        if self._last_next_obs is None or not differs.any():
+        if not differs.any():
             return
         changed = differs.reshape(self.n_envs, -1).any(axis=1)
         jumped = np.flatnonzero(changed & ~self._last_done)

@@ -1,0 +1,88 @@
+"""The cart-pole case study end to end on a tiny budget, and its evaluation metrics by hand."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+import stlreward as sr
+from stlreward.experiments import cartpole
+from stlreward.experiments.cartpole import CartPoleConfig, EvaluationConfig
+
+
+class LinearController:
+    """A stand-in for a trained model: push right when gains · obs > 0."""
+
+    def __init__(self, gains: tuple[float, float, float, float]) -> None:
+        self.gains = np.array(gains)
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        assert deterministic
+        return (obs @ self.gains > 0).astype(int), None
+
+
+def test_evaluation_metrics_match_a_direct_rollout() -> None:
+    import gymnasium as gym
+
+    gains = (0.0, 0.0, 1.0, 0.3)  # balances the pole, lets the cart drift
+    evaluation = EvaluationConfig(episodes=3, seed=7)
+    metrics = cartpole.evaluate(LinearController(gains), evaluation)
+    for i in range(3):
+        env = gym.make("CartPole-v1")
+        obs, _ = env.reset(seed=7 + i)
+        states, done = [], False
+        while not done:
+            obs, _, terminated, truncated, _ = env.step(int(np.dot(gains, obs) > 0))
+            states.append(obs)
+            done = terminated or truncated
+        s = np.array(states, dtype=np.float64)
+        rho = sr.robustness(
+            cartpole.SPEC, {"x": s[:, 0], "x_dot": s[:, 1], "theta": s[:, 2]}, dt=0.02
+        )
+        assert metrics["length"][i] == len(s)
+        assert metrics["satisfied"][i] == float(rho[0] > 0)
+        assert metrics["drift_x"][i] == np.abs(s[-100:, 0]).mean()
+        assert metrics["drift_x_dot"][i] == np.abs(s[-100:, 1]).mean()
+        inside = (np.abs(s[:, 2]) < math.radians(2)) & (np.abs(s[:, 0]) < 0.5)
+        assert metrics["inside"][i] == inside.mean()
+
+
+def test_steps_to_solve_needs_consecutive_solving_evaluations() -> None:
+    rows = [{"step": s, "length": v} for s, v in [(1, 500), (2, 100), (3, 480), (4, 490), (5, 500)]]
+    assert cartpole._steps_to_solve(rows, EvaluationConfig(solved_consecutive=2)) == 3
+    assert cartpole._steps_to_solve(rows, EvaluationConfig(solved_consecutive=4)) is None
+
+
+def test_tiny_experiment_writes_runs_figure_and_report(tmp_path: Path) -> None:
+    config = CartPoleConfig(
+        arms=("vanilla", "bhnr"),
+        seeds=1,
+        steps=300,
+        workers=1,
+        evaluation=EvaluationConfig(episodes=3, every=150),
+    )
+    config = dataclasses.replace(
+        config, learner=dataclasses.replace(config.learner, learning_starts=50)
+    )
+    report = cartpole.run_experiment(config, tmp_path, quiet=True)
+    text = report.read_text()
+    assert "| vanilla | 1 |" in text and "| bhnr | 1 |" in text  # noqa: PT018
+    assert (tmp_path / "cartpole.png").read_bytes()[:4] == b"\x89PNG"
+    for arm in ("vanilla", "bhnr"):
+        run = tmp_path / f"{arm}__seed0"
+        result = json.loads((run / "result.json").read_text())["result"]
+        assert len(result["eval_lengths"]) == 3
+        with open(run / "eval.csv") as handle:
+            assert [int(float(r["step"])) for r in csv.DictReader(handle)] == [150, 300]
+        with open(run / "episodes.csv") as handle:
+            episodes = list(csv.DictReader(handle))
+        assert episodes
+        assert int(episodes[-1]["step"]) <= 300
+        assert list((run / "tb").glob("run_*/events.out.tfevents.*"))
+    # a second start finds every run finished and only redraws the report
+    assert cartpole.run_experiment(config, tmp_path, quiet=True) == report

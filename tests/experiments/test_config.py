@@ -1,0 +1,58 @@
+"""Experiment configs from TOML: defaults, overrides, and errors that name the key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from stlreward.experiments.cartpole import CartPoleConfig
+from stlreward.experiments.config import ConfigError, from_mapping, load_config, to_mapping
+
+
+def test_defaults_are_the_papers_values() -> None:
+    config = load_config(CartPoleConfig)
+    assert (config.learner.gamma, config.learner.learning_rate, config.learner.buffer_size) == (
+        0.95,
+        1e-3,
+        2000,
+    )
+    assert config.learner.target_update == 15
+    assert config.shaping.partial_length == 15
+    assert config.shaping.semantics == "filtering"
+
+
+def test_a_file_overrides_some_fields(tmp_path: Path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text(
+        'seeds = 3\narms = ["vanilla", "bhnr"]\n[learner]\ngamma = 0.99\nnet_arch = [32]\n'
+    )
+    config = load_config(CartPoleConfig, path)
+    assert config.seeds == 3
+    assert config.arms == ("vanilla", "bhnr")
+    assert config.learner.gamma == 0.99
+    assert config.learner.net_arch == (32,)
+    assert config.learner.learning_rate == 1e-3  # untouched
+
+
+def test_round_trip_through_plain_values() -> None:
+    config = CartPoleConfig(seeds=4)
+    assert from_mapping(CartPoleConfig, to_mapping(config)) == config
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[learner]\nlerning_rate = 0.1\n", "unknown key 'lerning_rate'; known: batch_size"),
+        ("seeds = 'ten'\n", "seeds must be int, received 'ten'"),
+        ("learner = 3\n", "learner is a section"),
+        ("arms = ['vanilla', 'magic']\n", "unknown arm 'magic'"),
+        ("[learner]\ntarget_update_unit = 'weeks'\n", "target_update_unit must be Literal"),
+        ("seeds = \n", "c.toml"),
+    ],
+)
+def test_errors_name_the_problem(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_config(CartPoleConfig, path)
