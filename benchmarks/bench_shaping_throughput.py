@@ -4,7 +4,9 @@ Each learner is timed on ``learn(steps)`` twice per repeat, once with SB3's own 
 environment's reward) and once with the STL buffer (BHNR of spec (5), filtering, τ_p = 15 for
 DQN and 100 for PPO as in the paper's tables), alternating which goes first so that a noisy,
 shared machine penalises both alike. Model construction is outside the timed region. One torch
-thread. The target: shaping costs at most 10 % of throughput (ratio >= 0.90).
+thread. Throughput is printed per second of wall-clock time and per second of the process's
+CPU time (steadier on a machine shared with other jobs). The target: shaping costs at most 10 %
+of throughput (ratio >= 0.90).
 
     python benchmarks/bench_shaping_throughput.py --dqn-steps 5000 --ppo-steps 8192 --repeats 3
 """
@@ -33,9 +35,8 @@ SIGNALS = {"x": 0, "x_dot": 1, "theta": 2}
 def _dqn(shaped: bool, seed: int) -> tuple[BaseAlgorithm, dict[str, Any]]:
     kwargs: dict[str, Any] = {}
     if shaped:
-        kwargs = dict(replay_buffer_class=STLReplayBuffer,
-                      replay_buffer_kwargs=dict(shaper=sr.BHNR(SPEC, dt=0.02),
-                                                signal_map=SIGNALS, partial_length=15))  # fmt: skip
+        shaping = dict(shaper=sr.BHNR(SPEC, dt=0.02), signal_map=SIGNALS, partial_length=15)
+        kwargs = dict(replay_buffer_class=STLReplayBuffer, replay_buffer_kwargs=shaping)
     model = DQN("MlpPolicy", "CartPole-v1", gamma=0.95, learning_rate=1e-3, buffer_size=50_000,
                 learning_starts=500, target_update_interval=15 * 4, seed=seed, device="cpu",
                 **kwargs)  # fmt: skip
@@ -46,9 +47,8 @@ def _ppo(shaped: bool, seed: int, n_envs: int) -> tuple[BaseAlgorithm, dict[str,
     kwargs: dict[str, Any] = {}
     learn: dict[str, Any] = {}
     if shaped:
-        kwargs = dict(rollout_buffer_class=STLRolloutBuffer,
-                      rollout_buffer_kwargs=dict(shaper=sr.BHNR(SPEC, dt=0.02),
-                                                 signal_map=SIGNALS, partial_length=100))  # fmt: skip
+        shaping = dict(shaper=sr.BHNR(SPEC, dt=0.02), signal_map=SIGNALS, partial_length=100)
+        kwargs = dict(rollout_buffer_class=STLRolloutBuffer, rollout_buffer_kwargs=shaping)
         learn = {"callback": STLRolloutCallback()}
     env = make_vec_env("CartPole-v1", n_envs=n_envs, seed=seed)
     model = PPO("MlpPolicy", env, n_steps=100, batch_size=32, n_epochs=4, gamma=0.95,
@@ -57,25 +57,29 @@ def _ppo(shaped: bool, seed: int, n_envs: int) -> tuple[BaseAlgorithm, dict[str,
 
 
 def _throughput(make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]], shaped: bool,
-                steps: int, seed: int) -> float:  # fmt: skip
+                steps: int, seed: int) -> tuple[float, float]:  # fmt: skip
+    """Steps per second of wall-clock time and of this process's CPU time."""
     model, learn = make(shaped, seed)
-    start = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     model.learn(steps, **learn)
-    elapsed = time.perf_counter() - start
-    return model.num_timesteps / elapsed
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return model.num_timesteps / wall, model.num_timesteps / cpu
 
 
 def compare(name: str, make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]],
             steps: int, repeats: int) -> None:  # fmt: skip
-    runs: dict[bool, list[float]] = {False: [], True: []}
+    runs: dict[bool, list[tuple[float, float]]] = {False: [], True: []}
     for repeat in range(repeats):
         order = (False, True) if repeat % 2 == 0 else (True, False)
         for shaped in order:
             runs[shaped].append(_throughput(make, shaped, steps, seed=repeat))
-    env, bhnr = statistics.median(runs[False]), statistics.median(runs[True])
-    print(f"{name:4} env reward {env:8.0f} steps/s   BHNR {bhnr:8.0f} steps/s   "
-          f"ratio {bhnr / env:.3f}   (median of {repeats}; runs: "
-          f"env {[round(v) for v in runs[False]]}, BHNR {[round(v) for v in runs[True]]})")  # fmt: skip
+    for clock, column in (("wall", 0), ("CPU", 1)):
+        env = statistics.median(run[column] for run in runs[False])
+        bhnr = statistics.median(run[column] for run in runs[True])
+        print(f"{name:4} {clock:4} env reward {env:7.0f} steps/s   BHNR {bhnr:7.0f} steps/s   "
+              f"ratio {bhnr / env:.3f}   (medians of {repeats}; env "
+              f"{[round(run[column]) for run in runs[False]]}, BHNR "
+              f"{[round(run[column]) for run in runs[True]]})")  # fmt: skip
 
 
 def main() -> None:

@@ -15,6 +15,7 @@ Readings (``--readings``; all with the Double-DQN target):
 * ``episodes15-huber`` synced at the end of every 15th episode (callback), Huber loss
 * ``episodes15-mse``   every 15th episode, squared-error loss
 * ``<any of the above>-tf1``  the same with ``train_freq=1`` (a gradient step every env step)
+* ``steps15-mse-g99``, ``episodes15-mse-g99``  controls off Table I: discount 0.99
 
 Everything not in Table I is SB3's DQN default unless set below (``COMMON``): 64x64 ReLU MLP,
 batch 64, ``train_freq=4``, one gradient step per update, ``learning_starts=100``, epsilon
@@ -29,7 +30,8 @@ Usage (one training process at a time, one torch thread; results are merged into
 The report prints one Markdown row per (reading, seed): the 20-episode evaluation's mean ± std
 (episode length = the original CartPole return), its minimum, the largest |Q| seen on replay
 batches during training, and whether Q diverged. With rewards in [-10, 1] and gamma 0.95 every
-true Q-value lies in [-10, 20], so ``max|Q| > 100`` is reported as divergence.
+true Q-value lies in [-10, 20], so ``max|Q| > 100`` is reported as divergence (in general
+``max|Q| > 5 / (1 - gamma)``).
 """
 
 from __future__ import annotations
@@ -38,19 +40,22 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any, SupportsFloat
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.utils import polyak_update
 
+from stlreward.experiments.cartpole import VanillaReward
+from stlreward.integrations.sb3.callbacks import EpisodeTargetSync
 from stlreward.integrations.sb3.dqn import DoubleDQN
 
 ENV_ID = "CartPole-v1"
 EVAL_SEEDS = list(range(10_000, 10_020))  # 20 fixed evaluation episodes
-Q_DIVERGED = 100.0  # true Q-values lie in [-10, 20] for this reward and gamma
+# True Q-values lie in [-10, 1 / (1 - gamma)] for this reward ([-10, 20] at gamma 0.95); a run
+# whose |Q| exceeds Q_DIVERGED / (1 - gamma) (100 at gamma 0.95) is reported as diverged.
+Q_DIVERGED = 5.0
 NEVER = 2**62  # a target_update_interval that SB3's step counter never reaches
 
 # Table I, plus the settings the paper leaves open (SB3 defaults where not stated).
@@ -78,39 +83,11 @@ READINGS: dict[str, tuple[str, str, dict[str, Any]]] = {
     "steps15-mse-tf1": ("mse", "steps", {"train_freq": 1}),
     "episodes15-huber-tf1": ("huber", "episodes", {"train_freq": 1}),
     "episodes15-mse-tf1": ("mse", "episodes", {"train_freq": 1}),
+    # control arms off Table I: is the discount the bottleneck rather than the reading?
+    "steps15-mse-g99": ("mse", "steps", {"gamma": 0.99}),
+    "episodes15-mse-g99": ("mse", "episodes", {"gamma": 0.99}),
 }
 TARGET_UPDATE = 15
-
-
-class VanillaCartPoleReward(gym.Wrapper[Any, Any, Any, Any]):
-    """The paper's eq. (4): +1 per step, -10 when the pole falls or the cart leaves the track.
-
-    Only ``terminated`` is a failure; truncation by the 500-step time limit keeps the +1.
-    """
-
-    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        obs, _, terminated, truncated, info = self.env.step(action)
-        return obs, (-10.0 if terminated else 1.0), terminated, truncated, info
-
-
-class EpisodeTargetSync(BaseCallback):
-    """Hard-copy the online Q-network into the target network at every ``every``-th episode end."""
-
-    def __init__(self, every: int) -> None:
-        super().__init__()
-        self.every = every
-        self.episodes = 0
-
-    def _on_step(self) -> bool:
-        # self.locals["dones"]: the rollout loop's done flags (terminated or truncated), per env
-        for done in self.locals["dones"]:
-            if done:
-                self.episodes += 1
-                if self.episodes % self.every == 0:
-                    model = self.model
-                    assert isinstance(model, DoubleDQN)
-                    polyak_update(model.q_net.parameters(), model.q_net_target.parameters(), 1.0)
-        return True
 
 
 class QMonitor(BaseCallback):
@@ -180,7 +157,7 @@ def run(
 ) -> dict[str, Any]:
     """Train one (reading, seed) and return its record."""
     loss, unit, overrides = READINGS[reading]
-    env = VanillaCartPoleReward(gym.make(ENV_ID))
+    env = VanillaReward(gym.make(ENV_ID))
     model = DoubleDQN(
         "MlpPolicy",
         env,
@@ -220,7 +197,7 @@ def run(
         "final_abs_q": final_q,
         "q_trace": qmon.trace,
         "eval_curve": curve.curve,
-        "diverged": qmon.max_abs_q > Q_DIVERGED,
+        "diverged": qmon.max_abs_q > Q_DIVERGED / (1 - model.gamma),
         "train_seconds": round(train_s, 1),
     }
 

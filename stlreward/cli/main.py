@@ -67,10 +67,15 @@ def _experiment_command(args: argparse.Namespace) -> int:
     import dataclasses
     import shlex
 
-    from stlreward.experiments import cartpole
+    from stlreward.experiments import cartpole, quadrotor
     from stlreward.experiments.config import load_config
 
-    config = load_config(cartpole.CartPoleConfig, args.config)
+    cases: dict[str, tuple[Any, type[Any]]] = {
+        "cartpole": (cartpole, cartpole.CartPoleConfig),
+        "quadrotor": (quadrotor, quadrotor.QuadrotorConfig),
+    }
+    case, config_class = cases[args.case]
+    config = load_config(config_class, args.config)
     overrides: dict[str, Any] = {
         key: value
         for key, value in (
@@ -86,7 +91,7 @@ def _experiment_command(args: argparse.Namespace) -> int:
     config = dataclasses.replace(config, **overrides)
     out = args.out or f"runs/{args.case}"
     command = "stlreward " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    report = cartpole.run_experiment(config, out, command=command)
+    report = case.run_experiment(config, out, command=command)
     print(report.read_text())
     print(f"report: {report}", file=sys.stderr)
     return 0
@@ -137,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
         "resumable (finished runs are kept; run the same command again to continue), then "
         "write the figure and a report with 95%% confidence intervals into the output folder.",
     )
-    experiment.add_argument("case", choices=["cartpole"], help="the case study")
+    experiment.add_argument("case", choices=["cartpole", "quadrotor"], help="the case study")
     experiment.add_argument(
         "--config", help="TOML file overriding the defaults (the paper's values)"
     )

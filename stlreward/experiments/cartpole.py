@@ -69,15 +69,16 @@ class LearnerConfig:
     target_update: int = 15
     """target network sync period (Table I), in units of ``target_update_unit``"""
     target_update_unit: Literal["episodes", "steps"] = "episodes"
-    """'episodes' or 'steps': Table I does not say; see docs/results/table1-reading.md"""
+    """Table I does not say; every 15 episodes kept Q-values in range and learned best at 50k
+    steps (docs/results/table1-reading.md)"""
     loss: Literal["mse", "huber"] = "mse"
     """'mse' or 'huber' (SB3's default, under which Table I's settings diverge)"""
     net_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the ReLU MLP"""
     batch_size: int = 64
     learning_starts: int = 100
-    train_freq: int = 1
-    """env steps between gradient steps"""
+    train_freq: int = 4
+    """env steps between gradient steps (SB3's default; 1 learned worse, table1-reading.md)"""
     exploration_fraction: float = 0.1
     exploration_final_eps: float = 0.05
 

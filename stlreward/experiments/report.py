@@ -17,7 +17,14 @@ import numpy as np
 from stlreward.experiments.runner import RESULT_FILE, load_record
 from stlreward.experiments.stats import band, mean_ci, moving_average, step_curve
 
-__all__ = ["Metric", "load_runs", "write_report"]
+__all__ = [
+    "EPISODE_LENGTH",
+    "Metric",
+    "TrainingCurve",
+    "load_runs",
+    "plot_trajectories",
+    "write_report",
+]
 
 ARM_COLOURS = {
     "vanilla": "tab:blue",
@@ -32,6 +39,36 @@ class Metric:
 
     def __init__(self, key: str, label: str, fmt: str = "{:.1f}", scale: float = 1.0) -> None:
         self.key, self.label, self.fmt, self.scale = key, label, fmt, scale
+
+
+class TrainingCurve:
+    """The first panel of the learning figure: a column of each run's training log.
+
+    Args:
+        key: the column to plot against the log's ``step`` column.
+        label: the y-axis label (the smoothing is appended).
+        log: the CSV file in each run's folder.
+        unit: what a row of the log is ("episode", "rollout"), for the smoothing label.
+        normalise: map each arm's curves to [0, 1] by the minimum and maximum of that arm's
+            smoothed curves over all its runs. Arms whose rewards have different scales then
+            share one axis (the paper's Remark on Fig. 3); the spread between seeds is kept,
+            but levels are no longer comparable between arms, only shapes.
+    """
+
+    def __init__(
+        self,
+        key: str,
+        label: str,
+        log: str = "episodes.csv",
+        unit: str = "episode",
+        normalise: bool = False,
+    ) -> None:
+        self.key, self.label, self.log, self.unit = key, label, log, unit
+        self.normalise = normalise
+
+
+EPISODE_LENGTH = TrainingCurve("length", "training episode length")
+"""The default first panel: the length of training episodes (the cart-pole figure)."""
 
 
 def load_runs(
@@ -58,16 +95,31 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _training_curves(
-    runs: Sequence[tuple[Path, Mapping[str, Any]]], grid: np.ndarray, smooth: int
+    runs: Sequence[tuple[Path, Mapping[str, Any]]],
+    grid: np.ndarray,
+    smooth: int,
+    curve: TrainingCurve,
 ) -> np.ndarray:
     curves = []
     for folder, _ in runs:
-        log = _read_csv(folder / "episodes.csv")
+        log = _read_csv(folder / curve.log)
         if not log:
             curves.append(np.full(grid.shape, np.nan))
             continue
-        curves.append(step_curve(log["step"], moving_average(log["length"], smooth), grid))
-    return np.array(curves)
+        curves.append(step_curve(log["step"], moving_average(log[curve.key], smooth), grid))
+    values = np.array(curves)
+    if curve.normalise:
+        values = _min_max(values)
+    return values
+
+
+def _min_max(values: np.ndarray) -> np.ndarray:
+    """``values`` mapped to [0, 1] by their own finite minimum and maximum (0 where constant)."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return values
+    low, high = finite.min(), finite.max()
+    return (values - low) / (high - low) if high > low else np.where(np.isnan(values), np.nan, 0.0)
 
 
 def _eval_curves(
@@ -117,13 +169,15 @@ def plot_learning(
     panels: Sequence[tuple[str, str]],
     title: str,
     smooth: int = 10,
+    training: TrainingCurve = EPISODE_LENGTH,
 ) -> Path:
-    """Training episode length against env steps, then one panel per evaluation metric.
+    """A training curve against env steps, then one panel per evaluation metric.
 
     Each curve is the mean over seeds with its 95 % confidence band.
 
     Args:
         panels: (key in eval.csv, axis label) for the panels after the first.
+        training: the first panel (default: training episode length).
     """
     import matplotlib
 
@@ -135,7 +189,7 @@ def plot_learning(
     for arm, runs in arms.items():
         colour = ARM_COLOURS.get(arm)
         label = f"{arm} ({len(runs)} seeds)"
-        mean, low, high = band(_training_curves(runs, grid, smooth))
+        mean, low, high = band(_training_curves(runs, grid, smooth, training))
         axes[0].plot(grid, mean, color=colour, label=label)
         axes[0].fill_between(grid, low, high, color=colour, alpha=0.2, linewidth=0)
         for axis, (key, _) in zip(axes[1:], panels, strict=True):
@@ -143,7 +197,7 @@ def plot_learning(
             mean, low, high = band(curves)
             axis.plot(at, mean, marker="o", markersize=3, color=colour, label=label)
             axis.fill_between(at, low, high, color=colour, alpha=0.2, linewidth=0)
-    axes[0].set_ylabel(f"training episode length ({smooth}-episode mean)")
+    axes[0].set_ylabel(f"{training.label} ({smooth}-{training.unit} mean)")
     for axis, (_, label) in zip(axes[1:], panels, strict=True):
         axis.set_ylabel(label)
     for axis in axes:
@@ -165,8 +219,12 @@ def write_report(
     title: str,
     figure_name: str,
     order: Sequence[str] = (),
+    training: TrainingCurve = EPISODE_LENGTH,
 ) -> tuple[Path, str]:
     """Draw the figure and build the table from the finished runs under ``root``.
+
+    Args:
+        training: the figure's first panel (see :func:`plot_learning`).
 
     Returns:
         The figure's path and the Markdown table.
@@ -174,5 +232,51 @@ def write_report(
     arms = load_runs(root, order)
     if not arms:
         raise FileNotFoundError(f"no finished runs under {root}")
-    figure = plot_learning(root / figure_name, arms, steps, panels, title)
+    figure = plot_learning(root / figure_name, arms, steps, panels, title, training=training)
     return figure, results_table(arms, metrics)
+
+
+def plot_trajectories(
+    path: Path,
+    arms: Mapping[str, Sequence[tuple[Path, Mapping[str, Any]]]],
+    title: str,
+    file: str = "trajectories.npz",
+    episodes: int = 3,
+) -> Path:
+    """Evaluation paths in 3-D: one panel per arm, its first run (lowest seed).
+
+    Each run's ``file`` (NumPy ``.npz``) holds ``positions``, shape ``(E, T, 3)`` (NaN after an
+    episode's end, so episodes of different lengths share one array), and ``goals``, shape
+    ``(E, 3)``. Up to ``episodes`` of them are drawn: the path, its start (circle) and its goal
+    (star) in one colour per episode. Arms whose runs left no such file are skipped.
+
+    Raises:
+        FileNotFoundError: no run of any arm left the file.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    found = {arm: runs[0][0] / file for arm, runs in arms.items() if (runs[0][0] / file).exists()}
+    if not found:
+        raise FileNotFoundError(f"no run left {file}")
+    fig = plt.figure(figsize=(4.6 * len(found), 4.4))
+    for index, (arm, data_path) in enumerate(found.items()):
+        with np.load(data_path) as data:
+            positions, goals = data["positions"][:episodes], data["goals"][:episodes]
+        axis = fig.add_subplot(1, len(found), index + 1, projection="3d")
+        for episode, (path_xyz, goal) in enumerate(zip(positions, goals, strict=True)):
+            colour = f"C{episode}"
+            axis.plot(*path_xyz.T, color=colour, linewidth=1.2)
+            axis.scatter(*path_xyz[0], color=colour, marker="o", s=25)
+            axis.scatter(*goal, color=colour, marker="*", s=120, edgecolors="black")
+        axis.set_title(f"{arm} ({data_path.parent.name})", fontsize="medium")
+        axis.set_xlabel("x [m]")
+        axis.set_ylabel("y [m]")
+        axis.set_zlabel("z [m]")
+    fig.suptitle(title, fontsize="medium")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,144 +1,172 @@
 """The per-sub-environment history that reward delivery reads, and the labeller protocol.
 
-A :class:`History` keeps, for each of ``n`` sub-environments, a ring of its newest samples in
-the current episode (the signals and the caller's payload) and how many of its newest steps
-have no reward yet (``open``). A *labeller* looks at it after each new step and rewards the
-oldest open steps of the sub-environments whose rewards are complete. Rewards are batched over
-sub-environments whose windows have one length, so lockstep vector environments cost one
-evaluation per step at most.
+A :class:`History` keeps, for each of ``n`` sub-environments, a ring of its newest samples
+(the signals and the caller's payloads) and how many of its newest steps have no reward yet
+(``open``). Steps arrive in batches of K steps (one step is a batch of one); :meth:`extend`
+writes a batch and describes each of its *cells* (an active (step, sub-env) pair) by where it
+stands in its episode and in its open run. A *labeller* then names, with a few vectorised
+operations for the whole batch, the cells at which steps become complete and their rewards,
+so a batch costs the same few NumPy calls whatever K is.
 
-Only a sub-environment's newest step can end its episode, and such a step is rewarded at once,
-so termination flags and environment rewards need no ring: they are those of the current step.
+Only a sub-environment's newest step can end its episode, and a step that ends one is
+rewarded at once, so termination flags and environment rewards need no ring.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["History", "Labeller", "Labels", "by_length"]
+__all__ = ["Batch", "History", "Labeller", "Labels", "by_length"]
 
 IntArray = NDArray[np.intp]
 FloatArray = NDArray[np.float64]
-Labels = Iterator[tuple[IntArray, FloatArray]]
-"""``(envs, rewards)`` pairs: ``rewards[i, j]`` is the reward of the j-th oldest open step of
-``envs[i]``; shape ``(len(envs), k)`` rewards the k oldest open steps of each."""
+Labels = Iterator[tuple[IntArray, FloatArray, int]]
+"""``(cells, rewards, back)`` triples: ``rewards`` has shape ``(len(cells), c)`` and rewards,
+for each cell, the c consecutive steps of its sub-environment that start ``back`` steps before
+the cell's own step (``back = c - 1``: the c steps ending at the cell; ``back = 0, c = 1``: the
+cell's own step)."""
 
 _GROWABLE_START = 64
 
 
 class Labeller(Protocol):
-    """Decides which open steps are complete and computes their rewards."""
+    """Decides which steps are complete after a batch and computes their rewards."""
 
     @property
     def memory(self) -> int | None:
-        """Samples of the current episode it reads, up to the newest (None: all of them)."""
+        """Samples a window reads, up to its last (None: the whole episode)."""
 
     @property
     def max_delay(self) -> int:
         """The most steps a reward waits for later samples (0: rewarded on arrival)."""
 
-    def label(self, history: History) -> Labels:
-        """Rewards of the open steps that are complete now (see :data:`Labels`)."""
+    def label(self, batch: Batch) -> Labels:
+        """Rewards of the steps that the batch completes (see :data:`Labels`)."""
+
+
+@dataclass(frozen=True)
+class Batch:
+    """The cells of one batch, in time order, each described by one entry per array.
+
+    Attributes:
+        env: the cell's sub-environment.
+        column: the ring column of the cell's sample.
+        run: the cell's position in its open run (0-based): the steps since the episode's
+            start or the last cut, counting the steps still open before the batch.
+        episode: the samples of the cell's episode up to and including the cell.
+        ended: the cell's step ends its episode (termination or truncation).
+        terminated, truncated: how.
+        env_rewards: the environment's reward of the cell's step.
+    """
+
+    history: History
+    env: IntArray
+    column: IntArray
+    run: IntArray
+    episode: IntArray
+    ended: NDArray[np.bool_]
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    env_rewards: FloatArray
+
+    def window(self, cells: IntArray, length: int) -> dict[str, FloatArray]:
+        """The ``length`` samples ending at each of ``cells``: ``(len(cells), length, ...)``."""
+        return self.history.window(self.env[cells], self.column[cells], length)
 
 
 class History:
     """Rings of shape ``(n_envs, capacity)`` holding each sub-environment's newest samples.
 
     Attributes:
+        count: ``(n,)`` samples written so far (the newest is in column ``(count-1) % capacity``).
         open: ``(n,)`` newest steps without a reward.
-        length: ``(n,)`` samples of the current episode held (at most ``capacity``).
-        cut: ``(n,)`` whether the sub-environment's samples stop after its newest one (episode
-            end, or a boundary such as the end of a rollout): its open steps must be rewarded.
-        any_cut: whether ``cut`` has any True entry (saves labellers a pass over it).
-        episode_end: ``(n,)`` whether the newest sample ends the episode.
-        env_rewards: ``(n,)`` the environment's rewards of the newest step.
+        length: ``(n,)`` samples of the current episode so far.
     """
 
     def __init__(self, n_envs: int, memory: int | None) -> None:
         self.n_envs = n_envs
-        self.growable = memory is None
+        self.memory = memory
         self.capacity = _GROWABLE_START if memory is None else memory
-        self.samples: dict[str, NDArray[np.float64]] = {}
+        self.samples: dict[str, FloatArray] = {}
         self.payloads = np.empty((n_envs, self.capacity), dtype=object)
-        self.cursor = np.zeros(n_envs, dtype=np.intp)  # the column the next sample goes to
-        self.lockstep = True  # every cursor equal (no sub-env skipped a step)
+        self.count = np.zeros(n_envs, dtype=np.intp)
         self.open = np.zeros(n_envs, dtype=np.intp)
         self.length = np.zeros(n_envs, dtype=np.intp)
-        self.cut = np.zeros(n_envs, dtype=bool)
-        self.any_cut = False
-        self.episode_end = np.zeros(n_envs, dtype=bool)
-        self.env_rewards = np.zeros(n_envs)
 
-    def append(
+    def extend(
         self,
-        envs: IntArray | None,
-        samples: Mapping[str, NDArray[np.float64]],
-        payloads: NDArray[np.object_] | Any,
-    ) -> None:
-        """Add one step for each of ``envs`` (None: every sub-environment).
-
-        Args:
-            envs: the sub-environments that stepped.
-            samples: name to one sample per sub-environment, ``(n, ...)``.
-            payloads: one object per sub-environment (an object array of shape ``(n,)``), or
-                any other value, stored for every one.
-        """
-        if self.growable and (self.length >= self.capacity).any():
+        signals: Mapping[str, FloatArray],
+        payloads: NDArray[Any],
+        active: NDArray[np.bool_],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        env_rewards: FloatArray,
+    ) -> Batch:
+        """Write a batch; every argument has leading shape ``(K, n)`` (signals ``(K, n, ...)``)."""
+        steps = np.cumsum(active, axis=0) - 1  # each cell's index among its env's new steps
+        added = steps[-1] + 1
+        ended = (terminated | truncated) & active
+        # Windows ending at a batch's first cells reach back `memory` samples, and those of a
+        # whole-episode reward back to the episode's start: keep them from being overwritten.
+        reach = self.length if self.memory is None else np.full(self.n_envs, self.memory)
+        needed = int((np.maximum(reach, self.open) + added).max())
+        while needed > self.capacity:
             self._grow()
-        per_env = isinstance(payloads, np.ndarray)
-        if envs is None and self.lockstep:
-            # Every sub-env writes the same column: plain indexing, the common fast path.
-            column = int(self.cursor[0])
-            for name, sample in samples.items():
-                self._ring(name, sample)[:, column] = sample
-            self.payloads[:, column] = payloads
-            self.cursor.fill((column + 1) % self.capacity)
-            self.length += 1
-            self.open += 1
-        else:
-            envs = np.arange(self.n_envs) if envs is None else envs
-            cols = self.cursor[envs]
-            for name, sample in samples.items():
-                self._ring(name, sample)[envs, cols] = sample[envs]
-            self.payloads[envs, cols] = payloads[envs] if per_env else payloads
-            self.cursor[envs] = (cols + 1) % self.capacity
-            self.lockstep = bool((self.cursor == self.cursor[0]).all())
-            self.length[envs] += 1
-            self.open[envs] += 1
-        np.minimum(self.length, self.capacity, out=self.length)
+        ks, es = np.nonzero(active)  # cells in time order
+        columns = (self.count[es] + steps[ks, es]) % self.capacity
+        for name, values in signals.items():
+            ring = self.samples.get(name)
+            if ring is None:
+                ring = np.zeros((self.n_envs, self.capacity, *values.shape[2:]))
+                self.samples[name] = ring
+            ring[es, columns] = values[ks, es]
+        self.payloads[es, columns] = payloads[ks, es]
+        # The step index of each env's last end before each cell (-1: none in this batch).
+        ends = np.where(ended, steps, -1)
+        before = np.vstack([np.full((1, self.n_envs), -1), np.maximum.accumulate(ends)[:-1]])
+        last_end = before[ks, es]
+        index = steps[ks, es]
+        batch = Batch(
+            history=self,
+            env=es,
+            column=columns,
+            run=np.where(last_end >= 0, index - last_end - 1, self.open[es] + index),
+            episode=np.where(last_end >= 0, index - last_end, self.length[es] + index + 1),
+            ended=ended[ks, es],
+            terminated=terminated[ks, es],
+            truncated=truncated[ks, es],
+            env_rewards=env_rewards[ks, es],
+        )
+        self.count += added
+        self.open += added
+        # An env's episode length after the batch is that of its last cell (0 if it ended).
+        last = np.zeros(self.n_envs, dtype=np.intp)
+        last[es] = np.arange(es.size)  # later cells overwrite earlier ones
+        stepped = added > 0
+        cell = last[stepped]
+        self.length[stepped] = np.where(batch.ended[cell], 0, batch.episode[cell])
+        return batch
 
-    def _ring(self, name: str, sample: NDArray[np.float64]) -> NDArray[np.float64]:
-        ring = self.samples.get(name)
-        if ring is None:
-            ring = self.samples[name] = np.zeros((self.n_envs, self.capacity, *sample.shape[1:]))
-        return ring
-
-    def columns(self, envs: IntArray, back: IntArray | int, count: int) -> IntArray:
-        """Ring columns, shape ``(len(envs), count)``, starting ``back`` samples before the
-        newest's successor: ``back=L, count=L`` gives the last L samples, oldest first."""
-        start = self.cursor[envs, None] - np.reshape(back, (-1, 1))
-        return (start + np.arange(count)) % self.capacity  # type: ignore[no-any-return]
-
-    def window(self, envs: IntArray, length: int) -> dict[str, NDArray[np.float64]]:
-        """The last ``length`` samples of each of ``envs``: ``(len(envs), length, ...)``."""
-        cols = self.columns(envs, length, length)
+    def window(self, envs: IntArray, ends: IntArray, length: int) -> dict[str, FloatArray]:
+        """For each ``envs[i]``, its ``length`` samples ending at column ``ends[i]``."""
+        cols = (ends[:, None] - (length - 1) + np.arange(length)) % self.capacity
         rows = envs[:, None]
         return {name: ring[rows, cols] for name, ring in self.samples.items()}
 
-    def end_episodes(self, envs: IntArray) -> None:
-        """Forget the episode history of ``envs`` (their open steps must be rewarded)."""
-        assert not self.open[envs].any(), "an episode ended with steps left unrewarded"
-        self.length[envs] = 0
+    def newest(self, envs: IntArray) -> IntArray:
+        """The ring column of each of ``envs``' newest sample."""
+        return (self.count[envs] - 1) % self.capacity
 
     def _grow(self) -> None:
         # Unroll each ring oldest-first into one twice as long.
         old = self.capacity
-        every = np.arange(self.n_envs)
-        cols, rows = self.columns(every, old, old), every[:, None]
+        cols = (self.count[:, None] - old + np.arange(old)) % old
+        rows = np.arange(self.n_envs)[:, None]
         self.capacity = 2 * old
 
         def grown(ring: NDArray[Any]) -> NDArray[Any]:
@@ -148,17 +176,16 @@ class History:
 
         self.samples = {name: grown(ring) for name, ring in self.samples.items()}
         self.payloads = grown(self.payloads)
-        self.cursor[:] = old
-        self.lockstep = True
+        self.count[:] = old
 
 
-def by_length(envs: IntArray, lengths: IntArray) -> Iterator[tuple[int, IntArray]]:
-    """Split ``envs`` into groups of one window length, so each group is one evaluation."""
-    if envs.size == 0:
+def by_length(cells: IntArray, lengths: IntArray) -> Iterator[tuple[int, IntArray]]:
+    """Split ``cells`` into groups of one window length, so each group is one evaluation."""
+    if cells.size == 0:
         return
     first = lengths[0]
     if (lengths == first).all():
-        yield int(first), envs
+        yield int(first), cells
         return
     for length in np.unique(lengths):
-        yield int(length), envs[lengths == length]
+        yield int(length), cells[lengths == length]

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from stlreward.logic import Formula, parse
 from stlreward.semantics import Algebra, Plan, compile_formula
 from stlreward.shaping._compiled import PicklablePlan
-from stlreward.shaping._history import History, Labels, by_length
+from stlreward.shaping._history import Batch, Labels, by_length
 from stlreward.shaping.scales import scale_predicates
 from stlreward.shaping.termination import (
     TerminalReward,
@@ -49,7 +49,7 @@ class CausalShaper(ABC):
     """A reward whose value at step t reads samples up to t: rewarded on arrival.
 
     Subclasses set :attr:`signals`, :attr:`memory` and :attr:`terminal_reward` and implement
-    :meth:`label`, which rewards each sub-environment's newest step.
+    :meth:`label`, which rewards every step of a batch (each cell's own step).
     """
 
     signals: tuple[str, ...] = ()
@@ -60,8 +60,8 @@ class CausalShaper(ABC):
     needs_env_rewards = False
 
     @abstractmethod
-    def label(self, history: History) -> Labels:
-        """Rewards of the newest step of each sub-environment that has one open."""
+    def label(self, batch: Batch) -> Labels:
+        """The reward of every cell's own step (see :data:`~stlreward.shaping._history.Labels`)."""
 
     def resolve_terminal_reward(self) -> float | None:
         """The reward of a terminating step (None: the shaper's own reward).
@@ -94,10 +94,8 @@ class EnvReward(CausalShaper):
     def __init__(self, *, terminal_reward: TerminalReward = None) -> None:
         self.terminal_reward = check_terminal_reward(terminal_reward)
 
-    def label(self, history: History) -> Labels:
-        envs = np.flatnonzero(history.open)
-        if envs.size:
-            yield envs, history.env_rewards[envs, None]
+    def label(self, batch: Batch) -> Labels:
+        yield np.arange(batch.env.size), batch.env_rewards[:, None], 0
 
     def __repr__(self) -> str:
         return "EnvReward()"
@@ -126,11 +124,13 @@ class _SpecShaper(PicklablePlan, CausalShaper):
         self.plan: Plan = compile_formula(formula, semantics, dt)
         self.signals = self.plan.signals
 
-    def robustness_at_start(self, history: History, envs: NDArray[np.intp]) -> Labels:
-        """``ρ(spec, window, 0)`` over each of ``envs``' episode samples held, one per env."""
-        for length, group in by_length(envs, history.length[envs]):
-            values = self.plan(history.window(group, length))[:, :1]
-            yield group, np.where(np.isfinite(values), values, self.nonfinite_reward)
+    def robustness_at_start(self, batch: Batch, cells: NDArray[np.intp], lengths: NDArray[np.intp]
+                            ) -> Labels:  # fmt: skip
+        """Each cell's own step gets ``ρ(spec, window, 0)`` on the ``lengths`` samples ending
+        at it."""
+        for length, group in by_length(cells, lengths):
+            values = self.plan(batch.window(group, length))[:, :1]
+            yield group, np.where(np.isfinite(values), values, self.nonfinite_reward), 0
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}('{self.spec}', semantics={self.plan.algebra.name})"
@@ -171,14 +171,12 @@ class EpisodeRobustness(_SpecShaper):
     ) -> None:
         super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
 
-    def label(self, history: History) -> Labels:
-        arrived = history.open > 0
-        running = np.flatnonzero(arrived & ~history.episode_end)
+    def label(self, batch: Batch) -> Labels:
+        running = np.flatnonzero(~batch.ended)
         if running.size:
-            yield running, np.zeros((running.size, 1))
-        yield from self.robustness_at_start(
-            history, np.flatnonzero(arrived & history.episode_end)
-        )
+            yield running, np.zeros((running.size, 1)), 0
+        ending = np.flatnonzero(batch.ended)
+        yield from self.robustness_at_start(batch, ending, batch.episode[ending])
 
 
 class PastWindowRobustness(_SpecShaper):
@@ -212,7 +210,9 @@ class PastWindowRobustness(_SpecShaper):
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
             raise ValueError(f"window must be a positive number of steps, received {window!r}")
         super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
+        self.window = window
         self.memory = window
 
-    def label(self, history: History) -> Labels:
-        yield from self.robustness_at_start(history, np.flatnonzero(history.open))
+    def label(self, batch: Batch) -> Labels:
+        cells = np.arange(batch.env.size)
+        yield from self.robustness_at_start(batch, cells, np.minimum(batch.episode, self.window))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import cast
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -89,8 +90,8 @@ class BHNR(PicklablePlan):
             )
         if not math.isfinite(nonfinite_reward):
             raise FormulaError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
-        if scales:
-            formula = scale_predicates(formula, scales)
+        if scales:  # the rewrite keeps every node's type
+            formula = cast(Always | Eventually, scale_predicates(formula, scales))
         self.spec: Formula = formula
         self.phi: Formula = formula.arg
         self.nonfinite_reward = float(nonfinite_reward)

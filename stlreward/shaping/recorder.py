@@ -1,7 +1,9 @@
 """Deliver a shaper's per-step rewards to any learner, once each step's partial signal is complete.
 
-A :class:`PartialSignalRecorder` is fed one transition per sub-environment per step and hands
-back the transitions whose rewards are now known. It keeps one partial signal per
+A :class:`PartialSignalRecorder` is fed one transition per sub-environment per step
+(:meth:`~PartialSignalRecorder.add`), or K steps at once
+(:meth:`~PartialSignalRecorder.add_steps`, the same deliveries for a fraction of the cost),
+and hands back the transitions whose rewards are now known. It keeps one partial signal per
 sub-environment. The rules (the same in the SB3 buffers, which use it):
 
 * **A step's sample** is the state its action reached: the next observation, and at an
@@ -44,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import SignalShapeError
-from stlreward.shaping._history import History, Labeller, Labels, by_length
+from stlreward.shaping._history import Batch, History, Labeller, Labels, by_length
 from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.bhnr import BHNR
 from stlreward.shaping.signals import SignalMap, SignalSource
@@ -67,7 +69,8 @@ class ShapedStep(NamedTuple):
 @dataclass(frozen=True)
 class Delivery:
     """Steps whose rewards became known, as arrays of one entry per step (iterate for
-    :class:`ShapedStep` tuples). Steps of one sub-environment come oldest first."""
+    :class:`ShapedStep` tuples). From :meth:`PartialSignalRecorder.add`, each
+    sub-environment's steps come oldest first; a batch groups them by partial signal."""
 
     envs: NDArray[np.intp]
     payloads: NDArray[np.object_]
@@ -162,7 +165,7 @@ class PartialSignalRecorder:
     def reset(self) -> None:
         """Forget every partial signal and episode history."""
         self._history = History(self.num_envs, self.labeller.memory)
-        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)  # default payloads
 
     def add(
         self,
@@ -182,7 +185,7 @@ class PartialSignalRecorder:
                 episode's end, the real terminal observation).
             terminated: ``(num_envs,)`` the step ended its episode by termination.
             truncated: ``(num_envs,)`` the step ended its episode by truncation (time limit).
-            infos: passed to the signal map's functions.
+            infos: passed to the signal map's functions, with ``next_obs``.
             env_rewards: ``(num_envs,)`` the environment's rewards (read by EnvReward only).
             payloads: one object per sub-environment, handed back with the step's reward (e.g.
                 ``(obs, action)``), or one object for all; default: each sub-environment's
@@ -195,40 +198,53 @@ class PartialSignalRecorder:
 
         Raises:
             SignalShapeError: the observations or a signal do not have ``num_envs`` rows.
-            ValueError: flags or rewards do not have ``num_envs`` entries, or EnvReward gets no
-                ``env_rewards``.
+            ValueError: flags, rewards or payloads do not have ``num_envs`` entries, or
+                EnvReward gets no ``env_rewards``.
         """
-        history = self._history
-        done_term = self._per_env(terminated, "terminated", bool)
-        done_trunc = self._per_env(truncated, "truncated", bool)
-        samples = self.signal_map(next_obs, infos, self.shaper.signals)
-        for name, sample in samples.items():
-            if sample.shape[:1] != (self.num_envs,):
-                raise SignalShapeError(
-                    f"signal {name!r} has shape {sample.shape}; one row per sub-environment "
-                    f"(num_envs={self.num_envs}) was expected"
-                )
-        if getattr(self.shaper, "needs_env_rewards", False):
-            if env_rewards is None:
-                raise ValueError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
-            history.env_rewards = self._per_env(env_rewards, "env_rewards", np.float64)
-        ended = done_term | done_trunc
-        envs = None
-        if active is not None:
-            stepped = self._per_env(active, "active", bool)
-            envs = np.flatnonzero(stepped)
-            ended &= stepped
-        history.append(envs, samples, self._payloads(payloads))
-        self._steps[slice(None) if envs is None else envs] += 1
-        if not ended.any():
-            return self._deliver()
-        history.cut[:] = history.episode_end[:] = ended
-        history.any_cut = True
-        delivery = self._deliver(done_term & ended, done_trunc & ended)
-        history.end_episodes(np.flatnonzero(ended))
-        history.cut[:] = history.episode_end[:] = False
-        history.any_cut = False
-        return delivery
+        one = (1, self.num_envs)
+        flags = [self._per_step(value, name, bool, one) for value, name in (
+            (terminated, "terminated"), (truncated, "truncated"))]  # fmt: skip
+        signals = self._signals(next_obs, infos, (self.num_envs,))
+        ids = self._steps if payloads is None else _object_array(payloads, self.num_envs)
+        return self._extend(
+            {name: value[None] for name, value in signals.items()}, flags[0], flags[1],
+            env_rewards, ids[None],
+            None if active is None else self._per_step(active, "active", bool, one),
+        )  # fmt: skip
+
+    def add_steps(
+        self,
+        next_obs: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike,
+        infos: Any = None,
+        *,
+        env_rewards: ArrayLike | None = None,
+        payloads: ArrayLike | None = None,
+    ) -> Delivery:
+        """Record K consecutive steps of every sub-environment at once (the same deliveries as
+        K calls of :meth:`add`, in one batch of vectorised work).
+
+        Args:
+            next_obs: shape ``(K, num_envs, *obs_shape)``.
+            terminated, truncated: ``(K, num_envs)``.
+            infos: passed to the signal map's functions with ``next_obs`` (e.g. the list of the
+                K steps' infos).
+            env_rewards: ``(K, num_envs)`` (read by EnvReward only).
+            payloads: ``(K, num_envs)``, or ``(K,)`` for one payload per step (e.g. a buffer
+                row); default: step indices.
+
+        Raises:
+            SignalShapeError, ValueError: as for :meth:`add`, with ``(K, num_envs)`` shapes.
+        """
+        steps = int(np.shape(next_obs)[0]) if np.ndim(next_obs) else 0
+        shape = (steps, self.num_envs)
+        flags = [self._per_step(value, name, bool, shape) for value, name in (
+            (terminated, "terminated"), (truncated, "truncated"))]  # fmt: skip
+        ids = self._steps + np.arange(steps)[:, None] if payloads is None else np.asarray(payloads)
+        return self._extend(
+            self._signals(next_obs, infos, shape), flags[0], flags[1], env_rewards, ids, None
+        )
 
     def flush(self, envs: ArrayLike | None = None, *, end_episodes: bool = False) -> Delivery:
         """Cut the partial signals of ``envs`` (default: all) and deliver their open steps.
@@ -242,81 +258,130 @@ class PartialSignalRecorder:
                 episode), for a stream that jumps (e.g. an environment reset outside the loop).
         """
         history = self._history
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[slice(None) if envs is None else np.asarray(envs, dtype=np.intp)] = True
-        history.cut[:] = mask
-        history.any_cut = True
-        delivery = self._deliver()
+        chosen = np.arange(self.num_envs) if envs is None else np.asarray(envs, dtype=np.intp)
+        delivery = _EMPTY
+        if isinstance(self.labeller, _Slices):  # only BHNR leaves steps open
+            cut = chosen[history.open[chosen] > 0]
+            parts = []
+            for length, group in by_length(cut, history.open[cut]):
+                newest = history.newest(group)
+                rewards = self.labeller.shaper.rewards(history.window(group, newest, length))
+                parts.append(self._part(group, newest, rewards, length - 1))
+            history.open[cut] = 0
+            delivery = _joined(parts)
         if end_episodes:
-            history.end_episodes(np.flatnonzero(mask))
-        history.cut[:] = False
-        history.any_cut = False
+            history.length[chosen] = 0
         return delivery
 
-    def _deliver(
+    def _extend(
         self,
+        signals: Mapping[str, NDArray[np.float64]],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        env_rewards: ArrayLike | None,
+        payloads: NDArray[Any],
+        active: NDArray[np.bool_] | None,
+    ) -> Delivery:
+        history = self._history
+        shape = terminated.shape
+        if getattr(self.shaper, "needs_env_rewards", False):
+            if env_rewards is None:
+                raise ValueError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
+            rewards = self._per_step(env_rewards, "env_rewards", np.float64, shape)
+        else:
+            rewards = np.zeros(shape)
+        stepped = np.ones(shape, dtype=bool) if active is None else active
+        if payloads.shape != shape:  # one payload per step, for every sub-environment
+            payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
+        batch = history.extend(signals, payloads, stepped, terminated, truncated, rewards)
+        self._steps += stepped.sum(axis=0)
+        parts = [
+            self._part(batch.env[cells], batch.column[cells], rewards_, back,
+                       batch.terminated[cells], batch.truncated[cells])
+            for cells, rewards_, back in self.labeller.label(batch)
+        ]  # fmt: skip
+        for part in parts:
+            history.open -= np.bincount(part.envs, minlength=self.num_envs)
+        return _joined(parts)
+
+    def _part(
+        self,
+        envs: NDArray[np.intp],
+        columns: NDArray[np.intp],
+        rewards: NDArray[np.float64],
+        back: int,
         terminated: NDArray[np.bool_] | None = None,
         truncated: NDArray[np.bool_] | None = None,
     ) -> Delivery:
-        """Reward the complete steps; ``terminated``/``truncated`` flag newest steps that end
-        their episodes (only the newest step of a sub-environment can)."""
+        """The steps ``back`` … ``back - c + 1`` before each (env, column), with their rewards."""
         history = self._history
-        # Collect every label before moving the open counts the labeller reads.
-        labels = list(self.labeller.label(history))
-        if not labels:
-            return _EMPTY
-        parts = []
-        for envs, rewards in labels:
-            count = rewards.shape[1]
-            cols = history.columns(envs, history.open[envs], count)
-            flags = []
-            for ends in (terminated, truncated):
-                flag = np.zeros(rewards.shape, dtype=bool)
-                if ends is not None:  # the last step of a group is the newest if none stays open
-                    flag[:, -1] = ends[envs] & (history.open[envs] == count)
-                flags.append(flag)
-            if self.terminal_reward is not None and flags[0].any():
-                rewards = np.where(flags[0], self.terminal_reward, rewards)
-            parts.append((
-                np.repeat(envs, count),
-                history.payloads[envs[:, None], cols].ravel(),
-                rewards.ravel().astype(np.float64, copy=False),
-                flags[0].ravel(),
-                flags[1].ravel(),
-            ))  # fmt: skip
-            history.open[envs] -= count
-        assert not (history.any_cut and history.open[history.cut].any()), "a cut left steps open"
-        if len(parts) == 1:
-            return Delivery(*parts[0])
-        return Delivery(*(np.concatenate(column) for column in zip(*parts, strict=True)))
+        count = rewards.shape[1]
+        cols = (columns[:, None] - back + np.arange(count)) % history.capacity
+        flags = []
+        for ends in (terminated, truncated):
+            flag = np.zeros(rewards.shape, dtype=bool)
+            if ends is not None and back == count - 1:  # the last labelled step is the cell's
+                flag[:, -1] = ends
+            flags.append(flag)
+        if self.terminal_reward is not None and flags[0].any():
+            rewards = np.where(flags[0], self.terminal_reward, rewards)
+        return Delivery(
+            np.repeat(envs, count),
+            history.payloads[envs[:, None], cols].ravel(),
+            rewards.ravel().astype(np.float64, copy=False),
+            flags[0].ravel(),
+            flags[1].ravel(),
+        )
 
-    def _per_env(self, value: ArrayLike, name: str, dtype: Any) -> NDArray[Any]:
+    def _signals(self, obs: ArrayLike, infos: Any, lead: tuple[int, ...]
+                 ) -> dict[str, NDArray[np.float64]]:  # fmt: skip
+        signals = self.signal_map(obs, infos, self.shaper.signals)
+        for name, value in signals.items():
+            if value.shape[: len(lead)] != lead:
+                raise SignalShapeError(
+                    f"signal {name!r} has shape {value.shape}; leading shape {lead} (one row "
+                    f"per sub-environment, num_envs={self.num_envs}) was expected"
+                )
+        return signals
+
+    def _per_step(self, value: ArrayLike, name: str, dtype: Any, shape: tuple[int, ...]
+                  ) -> NDArray[Any]:  # fmt: skip
         array = np.asarray(value, dtype=dtype)
-        if array.shape == (self.num_envs,):
+        if array.shape == shape:
             return array
-        array = array.reshape(-1)
-        if array.shape != (self.num_envs,):
-            raise ValueError(
-                f"{name} needs one entry per sub-environment (num_envs={self.num_envs}), "
-                f"received shape {np.shape(value)}"
-            )
-        return array
+        if array.size == int(np.prod(shape)) and array.ndim <= 1:
+            return array.reshape(shape)
+        raise ValueError(
+            f"{name} needs one entry per sub-environment (num_envs={self.num_envs}) and step, "
+            f"shape {shape}; received shape {np.shape(value)}"
+        )
 
-    def _payloads(self, payloads: Sequence[Any] | Any) -> NDArray[np.object_] | Any:
-        """An object array of one payload per sub-environment, or one payload for all."""
-        if payloads is None:
-            payloads = self._steps.tolist()
-        elif not isinstance(payloads, Sequence | np.ndarray) or isinstance(payloads, str):
-            return payloads
-        if len(payloads) != self.num_envs:
+def _object_array(values: Any, size: int) -> NDArray[np.object_]:
+    """One object per sub-environment: a sequence of ``size`` items, or one item for all."""
+    if isinstance(values, np.ndarray) and values.dtype != object:
+        values = values.tolist() if values.ndim else values.item()
+    out = np.empty(size, dtype=object)
+    if isinstance(values, Sequence | np.ndarray) and not isinstance(values, str):
+        if len(values) != size:
             raise ValueError(
-                f"payloads needs one entry per sub-environment (num_envs={self.num_envs}), "
-                f"received {len(payloads)}"
+                f"payloads needs one entry per sub-environment (num_envs={size}), "
+                f"received {len(values)}"
             )
-        out = np.empty(self.num_envs, dtype=object)
-        for i, payload in enumerate(payloads):  # element-wise: tuples must stay objects
-            out[i] = payload
-        return out
+        for i, value in enumerate(values):  # element-wise: tuples must stay objects
+            out[i] = value
+    else:
+        out.fill(values)
+    return out
+
+
+def _joined(parts: list[Delivery]) -> Delivery:
+    if not parts:
+        return _EMPTY
+    if len(parts) == 1:
+        return parts[0]
+    return Delivery(*(np.concatenate(column) for column in zip(
+        *((p.envs, p.payloads, p.rewards, p.terminated, p.truncated) for p in parts),
+        strict=True)))  # fmt: skip
 
 
 _EMPTY = Delivery(
@@ -337,30 +402,29 @@ class _Slices:
         self.memory = length
         self.max_delay = length - 1
 
-    def label(self, history: History) -> Labels:
-        open_ = history.open
-        if history.any_cut:
-            yield from self._whole_open(history, (open_ == self.length) | (history.cut & (open_ > 0)))
-        elif open_.max() == self.length:
-            yield from self._whole_open(history, open_ == self.length)
+    def label(self, batch: Batch) -> Labels:
+        # A slice ends after `length` steps of its run, or where its episode ends.
+        closing = np.flatnonzero(batch.ended | (batch.run % self.length == self.length - 1))
+        yield from self._whole(batch, closing, batch.run[closing] % self.length + 1)
 
-    def _whole_open(self, history: History, due: NDArray[np.bool_]) -> Labels:
-        """Every open step of the ``due`` sub-environments, from one window of its open steps."""
-        envs = np.flatnonzero(due)
-        for length, group in by_length(envs, history.open[envs]):
-            yield group, self.shaper.rewards(history.window(group, length))
+    def _whole(self, batch: Batch, cells: NDArray[np.intp], counts: NDArray[np.intp]) -> Labels:
+        """The ``counts`` steps ending at each cell, rewarded from one window of exactly them."""
+        for count, group in by_length(cells, counts):
+            yield group, self.shaper.rewards(batch.window(group, count)), count - 1
 
 
 class _Sliding(_Slices):
     """BHNR on a window of ``length`` steps ahead of each step, cut at the episode's end."""
 
-    def label(self, history: History) -> Labels:
-        if history.open.max() == self.length:
-            full = np.flatnonzero((history.open == self.length) & ~history.cut)
-            if full.size:
-                yield full, self.shaper.rewards(history.window(full, self.length))[:, :1]
-        if history.any_cut:
-            yield from self._whole_open(history, history.cut & (history.open > 0))
+    def label(self, batch: Batch) -> Labels:
+        # A window fills at the cell `length - 1` steps after its step ...
+        full = np.flatnonzero(~batch.ended & (batch.run >= self.length - 1))
+        if full.size:
+            window = batch.window(full, self.length)
+            yield full, self.shaper.rewards(window)[:, :1], self.length - 1
+        # ... or is cut short by the episode's end, which completes every open step.
+        ending = np.flatnonzero(batch.ended)
+        yield from self._whole(batch, ending, np.minimum(batch.run[ending], self.length - 1) + 1)
 
 
 def _labeller(shaper: Shaper, partial_length: int | None, sliding: bool) -> Labeller:

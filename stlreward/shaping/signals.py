@@ -47,9 +47,11 @@ class SignalMap:
 
     Args:
         sources: name to source. A function receives the observations (shape
-            ``(*batch, obs_dim)``) and the ``info`` its deliverer was given (the SB3 buffers pass
-            SB3's list of per-env info dicts; :class:`PartialSignalRecorder` passes what the
-            loop hands it) and returns an array of shape ``(*batch,)`` or ``(*batch, k)``.
+            ``(*batch, obs_dim)``) and the ``info`` its deliverer was given, and returns an
+            array of shape ``(*batch,)`` or ``(*batch, k)``. ``PartialSignalRecorder.add``
+            passes one step's observations ``(num_envs, obs_dim)`` and the info the loop
+            hands it; batches (``add_steps``, and so the SB3 buffers) pass ``(K, num_envs,
+            obs_dim)`` and the list of the K steps' infos (for SB3, lists of per-env dicts).
 
     Raises:
         SignalError: a name is not an identifier or a source is none of the above.
@@ -60,7 +62,7 @@ class SignalMap:
         [1.5]
     """
 
-    def __init__(self, sources: Mapping[str, SignalSource]) -> None:
+    def __init__(self, sources: Mapping[str, SignalSource] | SignalMap) -> None:
         if isinstance(sources, SignalMap):
             sources = sources.sources
         if not isinstance(sources, Mapping):
@@ -146,7 +148,7 @@ class SignalMap:
 
 def _checked_source(name: str, source: object) -> SignalSource:
     if callable(source) or isinstance(source, slice):
-        return source  # type: ignore[return-value]
+        return source
     if isinstance(source, bool):
         raise SignalError(_bad_source(name, source))
     if isinstance(source, int | np.integer):

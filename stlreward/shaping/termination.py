@@ -44,7 +44,7 @@ def check_terminal_reward(option: object) -> TerminalReward:
         ValueError: neither ``"worst"``, ``None`` nor a finite number.
     """
     if option is None or option == "worst":
-        return option  # type: ignore[return-value]
+        return option
     if isinstance(option, bool) or not isinstance(option, numbers.Real) or not math.isfinite(
         option
     ):
@@ -68,7 +68,7 @@ def resolve_terminal_reward(
         SemanticsError: ``"worst"`` for rewards without a finite, non-negative lower bound.
     """
     if option != "worst":
-        return option  # type: ignore[return-value]
+        return option
     if algebra is None or not (math.isfinite(algebra.bottom) and algebra.bottom >= 0):
         bottom = "unknown" if algebra is None else f"{algebra.bottom:g}"
         semantics = "its rewards" if algebra is None else f"{algebra.name} semantics"

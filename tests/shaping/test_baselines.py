@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stlreward.shaping import EnvReward, EpisodeRobustness, PartialSignalRecorder, PastWindowRobustness
+from stlreward.shaping import (
+    EnvReward,
+    EpisodeRobustness,
+    PartialSignalRecorder,
+    PastWindowRobustness,
+)
 
 
 def _run(shaper, xs, ends, env_rewards=None):

@@ -37,10 +37,9 @@ def test_terminal_reward_worst_is_bottom_of_filtering_and_refused_under_classica
     assert sr.BHNR("G(x > 0)").resolve_terminal_reward() == 0.0
     assert sr.BHNR("G(x > 0)", "classical", terminal_reward=-20).resolve_terminal_reward() == -20.0
     assert sr.BHNR("G(x > 0)", "classical", terminal_reward=None).resolve_terminal_reward() is None
-    with pytest.raises(SemanticsError, match=r"terminal_reward='worst' needs rewards bounded below"):
+    with pytest.raises(SemanticsError, match=r"terminal_reward='worst' needs rewards bounded"):
         sr.BHNR("G(x > 0)", "smooth").resolve_terminal_reward()
-    with pytest.raises(ValueError, match="terminal_reward must be 'worst', a finite number or None, "
-                                         "received 'best'"):  # fmt: skip
+    with pytest.raises(ValueError, match="'worst', a finite number or None, received 'best'"):
         sr.BHNR("G(x > 0)", terminal_reward="best")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="received nan"):
         sr.BHNR("G(x > 0)", terminal_reward=float("nan"))

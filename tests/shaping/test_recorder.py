@@ -11,7 +11,12 @@ import pytest
 
 import stlreward as sr
 from stlreward.errors import MissingSignalError, SemanticsError, SignalShapeError
-from stlreward.shaping import EnvReward, EpisodeRobustness, PartialSignalRecorder
+from stlreward.shaping import (
+    EnvReward,
+    EpisodeRobustness,
+    PartialSignalRecorder,
+    PastWindowRobustness,
+)
 from tests.shaping.utils import AT_CUT, delivery_steps, segment_rewards
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,32 +44,35 @@ def _random_stream(seed: int, events: int = 80) -> list[tuple]:
     return stream
 
 
+def _close_run(expected: dict, run: list, env: int, cut_event: int | None, shaper: sr.BHNR,
+               length: int, sliding: bool, terminal: float | None) -> None:  # fmt: skip
+    """Add a run's steps (event, step index, sample, terminated) to ``expected`` at the events
+    they are delivered at; a run never cut (``cut_event`` None) leaves the rest pending."""
+    if not run:
+        return
+    samples = np.array([sample for _, _, sample, _ in run])
+    rewards = segment_rewards(shaper, {"x": samples[:, 0], "y": samples[:, 1]}, length, sliding)
+    dues = delivery_steps(len(run), length, sliding)
+    for (_, index, _, term), reward, due in zip(run, rewards, dues, strict=True):
+        at = run[due][0] if due != AT_CUT else cut_event
+        if at is not None:
+            replaced = term and terminal is not None
+            expected[at][(env, index)] = terminal if replaced else reward
+    run.clear()
+
+
 def _oracle(shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool,
             terminal: float | None) -> dict[int, dict[tuple[int, int], float]]:  # fmt: skip
     """Event index -> {(env, step index): reward} delivered at that event, by plain loops."""
     expected: dict[int, dict[tuple[int, int], float]] = {i: {} for i in range(len(stream))}
+    options = (shaper, length, sliding, terminal)
     for env in range(N_ENVS):
-        run: list[tuple[int, int, np.ndarray, bool]] = []  # (event, step index, sample, term)
+        run: list[tuple[int, int, np.ndarray, bool]] = []
         count = 0
-
-        def close(cut_event: int | None) -> None:
-            if not run:
-                return
-            samples = np.array([sample for _, _, sample, _ in run])
-            signals = {"x": samples[:, 0], "y": samples[:, 1]}
-            rewards = segment_rewards(shaper, signals, length, sliding)
-            for (event, index, _, term), reward, due in zip(
-                run, rewards, delivery_steps(len(run), length, sliding), strict=True
-            ):
-                at = run[due][0] if due != AT_CUT else cut_event
-                if at is not None:
-                    expected[at][(env, index)] = terminal if (term and terminal is not None) else reward
-            run.clear()
-
         for event, item in enumerate(stream):
             if item[0] == "flush":
                 if env in item[1]:
-                    close(event)
+                    _close_run(expected, run, env, event, *options)
                 continue
             _, samples, terminated, truncated, active = item
             if not active[env]:
@@ -72,8 +80,8 @@ def _oracle(shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool,
             run.append((event, count, samples[env], bool(terminated[env])))
             count += 1
             if terminated[env] or truncated[env]:
-                close(event)
-        close(None)  # still open at the end: pending, never delivered
+                _close_run(expected, run, env, event, *options)
+        _close_run(expected, run, env, None, *options)  # still open at the end: pending
     return expected
 
 
@@ -97,6 +105,60 @@ def test_recorder_delivers_what_the_naive_oracle_delivers(sliding, semantics, te
         assert got.keys() == expected[event].keys(), f"event {event}"
         for key, reward in got.items():
             np.testing.assert_allclose(reward, expected[event][key], rtol=1e-12, err_msg=str(key))
+
+
+@pytest.mark.parametrize("sliding", [False, True])
+@pytest.mark.parametrize("seed", [3, 4])
+def test_batches_of_steps_deliver_what_single_steps_deliver(sliding, seed):
+    length = 4
+    shaper = sr.BHNR(SPEC, "classical", terminal_reward=-2.0)
+    recorder = PartialSignalRecorder(shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length,
+                                     sliding=sliding)  # fmt: skip
+    stream = [item if item[0] == "flush" else (*item[:4], np.ones(N_ENVS, dtype=bool))
+              for item in _random_stream(seed, events=120)]  # fmt: skip
+    expected = _oracle(shaper, stream, length, sliding, -2.0)
+    rng = np.random.default_rng(seed)
+    event = 0
+    while event < len(stream):
+        if stream[event][0] == "flush":
+            got, want = recorder.flush(stream[event][1]), expected[event]
+            event += 1
+        else:
+            end, size = event, rng.integers(1, 9)
+            while end < len(stream) and stream[end][0] == "step" and end - event < size:
+                end += 1
+            steps = stream[event:end]
+            got = recorder.add_steps(*(np.stack([step[i] for step in steps]) for i in (1, 2, 3)))
+            want = {key: r for i in range(event, end) for key, r in expected[i].items()}
+            event = end
+        delivered = {(step.env, step.payload): step.reward for step in got}
+        assert delivered.keys() == want.keys()
+        for key, reward in delivered.items():
+            np.testing.assert_allclose(reward, want[key], rtol=1e-12, err_msg=str(key))
+
+
+@pytest.mark.parametrize("make", [
+    lambda: PastWindowRobustness(SPEC, 3, "classical", terminal_reward=-1.0),
+    lambda: EpisodeRobustness(SPEC, "classical"),
+    lambda: EnvReward(terminal_reward=5.0),
+])  # fmt: skip
+def test_baselines_deliver_the_same_in_batches(make):
+    stream = [item for item in _random_stream(5, events=150) if item[0] == "step"]
+    rewards = np.random.default_rng(5).normal(size=(len(stream), N_ENVS))
+    one = PartialSignalRecorder(make(), {"x": 0, "y": 1}, N_ENVS)
+    sequential = {}
+    for t, (_, samples, terminated, truncated, _) in enumerate(stream):
+        for step in one.add(samples, terminated, truncated, env_rewards=rewards[t]):
+            sequential[(step.env, step.payload)] = (step.reward, step.terminated, step.truncated)
+    batched = PartialSignalRecorder(make(), {"x": 0, "y": 1}, N_ENVS)
+    got = {}
+    for start in range(0, len(stream), 7):
+        steps = stream[start : start + 7]
+        delivery = batched.add_steps(*(np.stack([s[i] for s in steps]) for i in (1, 2, 3)),
+                                     env_rewards=rewards[start : start + 7])  # fmt: skip
+        got.update({(s.env, s.payload): (s.reward, s.terminated, s.truncated) for s in delivery})
+    assert got == sequential
+    assert len(got) == len(stream) * N_ENVS
 
 
 def test_flags_are_delivered_apart_and_only_termination_is_replaced():

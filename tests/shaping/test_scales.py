@@ -55,5 +55,5 @@ def test_bad_scales_are_refused_with_the_value():
     for bad in (0, -1.0, float("inf"), "2", True):
         with pytest.raises(FormulaError, match=f"scale of signal 'x' must be a positive.*{bad!r}"):
             scale_predicates(phi, {"x": bad})  # type: ignore[dict-item]
-    with pytest.raises(FormulaError, match=r"signal 'z', which the spec does not read \(it reads: x\)"):
+    with pytest.raises(FormulaError, match=r"signal 'z', which the spec does not read \(it reads"):
         scale_predicates(phi, {"z": 1.0})

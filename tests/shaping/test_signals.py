@@ -29,7 +29,8 @@ def test_indices_slices_lists_and_functions_read_the_observation():
 
 def test_any_leading_batch_shape_is_kept():
     samples = SignalMap({"x": 1, "v": slice(2, 4)})(np.zeros((5, 3, 6)))
-    assert samples["x"].shape == (5, 3) and samples["v"].shape == (5, 3, 2)
+    assert samples["x"].shape == (5, 3)
+    assert samples["v"].shape == (5, 3, 2)
 
 
 def test_bad_sources_are_refused_with_the_value():
@@ -44,7 +45,7 @@ def test_bad_sources_are_refused_with_the_value():
 
 
 def test_bad_reads_name_the_signal_and_the_shapes():
-    with pytest.raises(SignalShapeError, match=r"signal 'x' reads observation index 9, outside .*\(2, 6\)"):
+    with pytest.raises(SignalShapeError, match=r"'x' reads observation index 9, outside .*(2, 6)"):
         SignalMap({"x": 9})(OBS)
     with pytest.raises(SignalShapeError, match=r"signal 'f': the function returned shape \(3,\)"):
         SignalMap({"f": lambda obs, info: np.zeros(3)})(OBS)

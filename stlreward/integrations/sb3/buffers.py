@@ -44,9 +44,9 @@ __all__ = ["STLReplayBuffer", "STLRolloutBuffer", "STLRolloutCallback"]
 class STLReplayBuffer(ReplayBuffer):
     """A replay buffer whose transitions carry a shaper's rewards and are sampled once complete.
 
-    Each added transition first holds a NaN reward and is never sampled; when its partial
+    Each added transition first holds a NaN reward and is never sampled; once its partial
     signal is complete (``partial_length`` steps, or its episode's end) every transition of the
-    slice gets its own BHNR reward. The constructor keeps the signature
+    slice gets its own BHNR reward and can be sampled. The constructor keeps the signature
     ``OffPolicyAlgorithm._setup_model`` calls; the options come through
     ``replay_buffer_kwargs``.
 
@@ -55,8 +55,9 @@ class STLReplayBuffer(ReplayBuffer):
             handle_timeout_termination: as for SB3's ``ReplayBuffer``.
         shaper: a :class:`~stlreward.shaping.BHNR` or a baseline of
             :mod:`stlreward.shaping.baselines`.
-        signal_map: signal names to observation indices, slices or ``f(obs, infos)`` (``infos``
-            is SB3's list of per-env info dicts).
+        signal_map: signal names to observation indices, slices or ``f(obs, infos)``; signals
+            are computed in batches of K steps, so a function receives observations of shape
+            ``(K, n_envs, *obs_shape)`` and the list of the K steps' SB3 info lists.
         partial_length: τ_p, the steps of a partial signal (BHNR only).
         sliding: the sliding variant of BHNR.
 
@@ -65,6 +66,10 @@ class STLReplayBuffer(ReplayBuffer):
             recorder option is invalid (see :class:`~stlreward.shaping.PartialSignalRecorder`).
 
     Note:
+        * Rewards are computed lazily, in vectorised batches: when a sample is drawn and at
+          least ``partial_length`` transitions wait, when ``4 * partial_length`` wait, or on
+          :meth:`update_rewards`. A transition becomes sampleable a few partial signals'
+          lengths after it was added at most, and never before its slice ends.
         * A slice also ends where an environment's observations jump (the observation of a
           step is not the previous next observation, as when a new ``learn()`` resets the
           environment): its open transitions are rewarded then, as at a truncation.
@@ -90,8 +95,8 @@ class STLReplayBuffer(ReplayBuffer):
     def __init__(
         self,
         buffer_size: int,
-        observation_space: spaces.Space,
-        action_space: spaces.Space,
+        observation_space: spaces.Space[Any],
+        action_space: spaces.Space[Any],
         device: th.device | str = "auto",
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
@@ -120,12 +125,21 @@ class STLReplayBuffer(ReplayBuffer):
                 f"partial signal ({self.recorder.max_delay + 1}); raise buffer_size"
             )
         self.complete = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        # Transitions added but not yet handed to the recorder: (row, obs, next_obs, reward,
+        # done, infos). They are rewarded in batches of at least a partial signal's length,
+        # whose vectorised cost hardly depends on their size.
+        self._waiting: list[tuple[Any, ...]] = []
+        self._batch = self.recorder.max_delay + 1
+        # Rewarded at the latest then, so that no row is overwritten before it has a reward.
+        self._most_waiting = min(4 * self._batch, self.buffer_size - self.recorder.max_delay)
+        self._any_complete = False
         self._last_next_obs: NDArray[Any] | None = None
         self._last_done = np.ones(self.n_envs, dtype=bool)
 
     @property
     def pending(self) -> NDArray[np.intp]:
         """Transitions per env whose partial signal is still open: shape ``(n_envs,)``."""
+        self.update_rewards()
         return self.recorder.pending
 
     def add(
@@ -137,23 +151,51 @@ class STLReplayBuffer(ReplayBuffer):
         done: NDArray[Any],
         infos: list[dict[str, Any]],
     ) -> None:
-        """Store a transition per env (as SB3 does), then reward the slices it completes."""
+        """Store a transition per env, as SB3 does; it is rewarded by :meth:`update_rewards`."""
         row = self.pos
-        self._cut_jumps(obs)
         super().add(obs, next_obs, action, reward, done, infos)
         self.rewards[row] = np.nan  # a placeholder that shows if it is ever learned from
         self.complete[row] = False
-        terminated, truncated = _terminations(done, infos)
-        self._store(
-            self.recorder.add(
-                next_obs, terminated, truncated, infos, env_rewards=reward, payloads=row
-            )
+        self._waiting.append(
+            (row, np.array(obs), np.array(next_obs), np.array(reward), np.array(done), infos)
         )
         if self.optimize_memory_usage:
             # The next row's observation slot now holds this step's next observation.
             self.complete[self.pos] = False
-        self._last_next_obs = np.array(next_obs)
-        self._last_done = terminated | truncated
+        if len(self._waiting) >= self._most_waiting:
+            self.update_rewards()
+
+    def update_rewards(self) -> None:
+        """Hand the transitions added since the last call to the recorder, in one batch, and
+        store the rewards of every slice they complete (:meth:`sample` calls it)."""
+        if not self._waiting:
+            return
+        rows, observed, reached, rewards, ended, infos = (list(column) for column in zip(
+            *self._waiting, strict=True))  # fmt: skip
+        self._waiting.clear()
+        obs, next_obs = np.stack(observed), np.stack(reached)  # shape: [K, n_envs, *obs_shape]
+        dones = np.stack(ended).astype(bool).reshape(len(rows), self.n_envs)
+        timeouts = dones & np.array(
+            [[info.get("TimeLimit.truncated", False) for info in step] for step in infos],
+            dtype=bool,
+        ).reshape(dones.shape)
+        # An observation that is not the previous next observation (a reset behind the
+        # buffer's back, e.g. by a new learn()) ends the partial signals open before it.
+        previous = np.concatenate([next_obs[:1] if self._last_next_obs is None
+                                   else self._last_next_obs[None], next_obs[:-1]])  # fmt: skip
+        ended_before = np.vstack([self._last_done[None], dones[:-1]])
+        jumps = (obs != previous).reshape(*dones.shape, -1).any(axis=-1) & ~ended_before
+        start = 0
+        for step in [*np.flatnonzero(jumps.any(axis=1)), len(rows)]:
+            if step > start:
+                self._store(self.recorder.add_steps(
+                    next_obs[start:step], (dones & ~timeouts)[start:step], timeouts[start:step],
+                    infos[start:step], env_rewards=np.stack(rewards[start:step]),
+                    payloads=np.array(rows[start:step])))  # fmt: skip
+            if step < len(rows):
+                self._store(self.recorder.flush(np.flatnonzero(jumps[step]), end_episodes=True))
+            start = step
+        self._last_next_obs, self._last_done = next_obs[-1], dones[-1]
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
         """A uniform batch of complete transitions.
@@ -162,6 +204,8 @@ class STLReplayBuffer(ReplayBuffer):
             ValueError: no transition is complete yet (set ``learning_starts`` to at least
                 ``partial_length``).
         """
+        if len(self._waiting) >= self._batch or not self._any_complete:
+            self.update_rewards()
         rows, envs = self._complete_indices(batch_size)
         return self._get_samples(rows, env, env_indices=envs)
 
@@ -186,13 +230,15 @@ class STLReplayBuffer(ReplayBuffer):
             dones.reshape(-1, 1),
             self.rewards[batch_inds, env_indices].reshape(-1, 1),
         )
-        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))  # type: ignore[arg-type]
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
 
     def reset(self) -> None:
         """Empty the buffer and forget every partial signal."""
         super().reset()
         self.complete[:] = False
         self.recorder.reset()
+        self._waiting.clear()
+        self._any_complete = False
         self._last_next_obs = None
         self._last_done[:] = True
 
@@ -200,8 +246,8 @@ class STLReplayBuffer(ReplayBuffer):
         upper = self.buffer_size if self.full else self.pos
         rows = np.random.randint(0, upper, size=batch_size)
         envs = np.random.randint(0, self.n_envs, size=batch_size)
-        # Open transitions are at most the newest partial_length - 1 rows per env, so
-        # redrawing them (rejection sampling keeps the draw uniform) rarely takes long ...
+        # Incomplete transitions are only the newest few partial signals' rows of each env,
+        # so redrawing them (rejection sampling keeps the draw uniform) rarely takes long ...
         for _ in range(4):
             redo = ~self.complete[rows, envs]
             if not redo.any():
@@ -219,22 +265,12 @@ class STLReplayBuffer(ReplayBuffer):
         rows, envs = np.divmod(flat[np.random.randint(0, flat.size, size=batch_size)], self.n_envs)
         return rows, envs
 
-    def _cut_jumps(self, obs: NDArray[Any]) -> None:
-        if self._last_next_obs is None:
-            return
-        differs = np.asarray(obs) != self._last_next_obs
-        if not differs.any():
-            return
-        changed = differs.reshape(self.n_envs, -1).any(axis=1)
-        jumped = np.flatnonzero(changed & ~self._last_done)
-        if jumped.size:
-            self._store(self.recorder.flush(jumped, end_episodes=True))
-
     def _store(self, delivery: Delivery) -> None:
         if len(delivery):
             rows = delivery.payloads.astype(np.intp)
             self.rewards[rows, delivery.envs] = delivery.rewards
             self.complete[rows, delivery.envs] = True
+            self._any_complete = True
 
 
 class STLRolloutBuffer(RolloutBuffer):
@@ -244,7 +280,8 @@ class STLRolloutBuffer(RolloutBuffer):
     sees the next observation or the infos, so the callback records each step (at
     ``on_step``, which SB3 calls between ``env.step`` and ``add``).
 
-    At ``compute_returns_and_advantage`` every step gets its reward: slices end at episode ends
+    At ``compute_returns_and_advantage`` every step of the rollout gets its reward, in one
+    batch for the whole rollout: slices end at episode ends
     and **at the end of the rollout** (a slice still open there is rewarded as a shorter
     partial signal, since advantages cannot wait for the next rollout; slices restart with
     each rollout, so a ``partial_length`` dividing ``n_steps`` keeps them full length, as the
@@ -265,15 +302,16 @@ class STLRolloutBuffer(RolloutBuffer):
         ...             rollout_buffer_kwargs=dict(shaper=shaper, partial_length=16,
         ...                                        signal_map={"x": 0, "theta": 2}))
         >>> model = model.learn(64, callback=STLRolloutCallback())
-        >>> bool(((0 <= model.rollout_buffer.shaped_rewards) & (model.rollout_buffer.shaped_rewards <= 1)).all())
-        True
+        >>> shaped = model.rollout_buffer.shaped_rewards  # filtering: in [0, 1]
+        >>> shaped.shape, bool(((0 <= shaped) & (shaped <= 1)).all())
+        ((32, 1), True)
     """
 
     def __init__(
         self,
         buffer_size: int,
-        observation_space: spaces.Space,
-        action_space: spaces.Space,
+        observation_space: spaces.Space[Any],
+        action_space: spaces.Space[Any],
         device: th.device | str = "auto",
         gae_lambda: float = 1,
         gamma: float = 0.99,
@@ -302,7 +340,7 @@ class STLRolloutBuffer(RolloutBuffer):
         super().reset()
         self.env_rewards = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.shaped_rewards = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float32)
-        self.recorded = 0
+        self._recorded: list[tuple[Any, ...]] = []
 
     def record(
         self,
@@ -320,30 +358,31 @@ class STLRolloutBuffer(RolloutBuffer):
             terminated, truncated: ``(n_envs,)`` how each step ended its episode, if it did.
             infos: SB3's per-env info dicts, for the signal map's functions.
         """
-        if self.recorded != self.pos:
+        if len(self._recorded) != self.pos:
             raise RuntimeError(
-                f"STLRolloutBuffer recorded {self.recorded} steps but holds {self.pos}: call "
-                "record() once per step, before add() (STLRolloutCallback does)"
+                f"STLRolloutBuffer recorded {len(self._recorded)} steps but holds {self.pos}: "
+                "call record() once per step, before add() (STLRolloutCallback does)"
             )
-        self.env_rewards[self.pos] = rewards
-        self._store(
-            self.recorder.add(
-                next_obs, terminated, truncated, infos, env_rewards=rewards, payloads=self.pos
-            )
-        )
-        self.recorded += 1
+        self._recorded.append((np.array(next_obs), np.array(rewards, dtype=np.float32),
+                               terminated, truncated, infos))  # fmt: skip
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: NDArray[Any]) -> None:
-        """Reward every step of the rollout (closing open slices), then SB3's GAE.
+        """Reward every step of the rollout in one batch (closing open slices), then SB3's GAE.
 
         Raises:
             RuntimeError: steps were added without being recorded (no STLRolloutCallback).
         """
-        if self.recorded != self.buffer_size:
+        if len(self._recorded) != self.buffer_size:
             raise RuntimeError(
-                f"STLRolloutBuffer recorded {self.recorded} of {self.buffer_size} steps: pass "
-                "callback=STLRolloutCallback() to learn()"
+                f"STLRolloutBuffer recorded {len(self._recorded)} of {self.buffer_size} steps: "
+                "pass callback=STLRolloutCallback() to learn()"
             )
+        next_obs, env_rewards, terminated, truncated, infos = (list(column) for column in zip(
+            *self._recorded, strict=True))  # fmt: skip
+        self.env_rewards = np.stack(env_rewards)
+        self._store(self.recorder.add_steps(
+            np.stack(next_obs), np.stack(terminated), np.stack(truncated), infos,
+            env_rewards=self.env_rewards, payloads=np.arange(self.buffer_size)))  # fmt: skip
         self._store(self.recorder.flush())
         # collect_rollouts added gamma * V(terminal_obs) to truncated steps' rewards: keep it.
         self.rewards = self.shaped_rewards + (self.rewards - self.env_rewards)
@@ -383,9 +422,8 @@ class STLRolloutCallback(BaseCallback):
         self.buffer.record(*self._transition())
         return True
 
-    def _transition(
-        self,
-    ) -> tuple[NDArray[Any], NDArray[Any], NDArray[np.bool_], NDArray[np.bool_], list[dict[str, Any]]]:
+    def _transition(self) -> tuple[Any, ...]:
+        """(next_obs, rewards, terminated, truncated, infos), as ``record`` takes them."""
         # Reads OnPolicyAlgorithm.collect_rollouts' locals: new_obs, rewards (still without the
         # truncation bootstrap: on_step runs before it is added), dones and infos.
         new_obs, rewards = self.locals["new_obs"], self.locals["rewards"]
@@ -394,8 +432,10 @@ class STLRolloutCallback(BaseCallback):
         next_obs = np.array(new_obs if normalizer is None else normalizer.get_original_obs())
         for i in np.flatnonzero(dones):
             terminal = infos[i].get("terminal_observation")
+            if terminal is not None and normalizer is not None:
+                terminal = normalizer.unnormalize_obs(terminal)
             if terminal is not None:
-                next_obs[i] = terminal if normalizer is None else normalizer.unnormalize_obs(terminal)
+                next_obs[i] = terminal
         terminated, truncated = _terminations(dones, infos)
         return next_obs, np.array(rewards, dtype=np.float32), terminated, truncated, infos
 

@@ -49,10 +49,13 @@ class DoubleDQN(DQN):
 
     Note:
         The default loss is ``"mse"``, not SB3's Huber. Under the paper's Table I settings
-        (gamma 0.95, learning rate 1e-3, replay memory 2000, target update every 15 steps) on
-        CartPole-v1 with the vanilla reward (+1 a step, -10 on failure), Huber-loss runs were
-        measured to diverge (Q-values near 1e8) on every seed while MSE runs learned; see
-        ``docs/results/table1-reading.md``. Pass ``loss="huber"`` for SB3's behaviour.
+        (gamma 0.95, learning rate 1e-3, replay memory 2000) on CartPole-v1 with the vanilla
+        reward (+1 a step, -10 on failure) and the target network synced every 15 env steps,
+        Huber-loss runs diverged on 5 of 5 seeds (|Q| about 2e7, a constant-action policy),
+        while squared-error runs kept |Q| below 45 (the true values lie in [-10, 20]) and
+        learned to balance for 120-290 steps; see ``docs/results/table1-reading.md``.
+        Squared error is also what keras-rl's Double DQN uses by default (``delta_clip=inf``).
+        Pass ``loss="huber"`` for SB3's behaviour.
 
     Args:
         policy: The policy model, as for :class:`~stable_baselines3.DQN` (``"MlpPolicy"``, ...).

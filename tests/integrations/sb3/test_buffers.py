@@ -83,11 +83,15 @@ def test_replay_buffer_rewards_are_bhnr_of_the_stored_slices(sliding):
         log.append((next_obs, dones & ~truncated, truncated))
         stored.append(next_obs.astype(np.float32))
         obs = new_obs
-        if buffer.complete.any():  # an open transition holds NaN: it would show in a sample
-            assert np.isfinite(buffer.sample(64).rewards.numpy()).all()
+        if rng.random() < 0.3:  # rewarded lazily, in batches of random sizes
+            buffer.update_rewards()
+            if buffer.complete.any():  # an open transition holds NaN: it would show in a sample
+                assert np.isfinite(buffer.sample(64).rewards.numpy()).all()
+    buffer.update_rewards()
     terminated = np.array([entry[1] for entry in log])
     truncated = np.array([entry[2] for entry in log])
-    assert terminated.any() and truncated.any()
+    assert terminated.any()
+    assert truncated.any()
 
     # Open slices at the end of the run: the last steps of each env since its slice started.
     expected = _expected(log, sliding)
@@ -208,7 +212,7 @@ def test_replay_buffer_errors_name_the_problem():
                              signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL)  # fmt: skip
     obs = venv.reset()
     buffer.add(obs, obs, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS), [{}] * N_ENVS)
-    with pytest.raises(ValueError, match=r"no transition of the 3 stored .*\(learning_starts >= 7\)"):
+    with pytest.raises(ValueError, match=r"no transition of the 3 stored .*learning_starts >= 7"):
         buffer.sample(4)
 
 
@@ -230,7 +234,8 @@ def test_replay_buffer_cuts_a_slice_where_observations_jump():
     buffer.add(jumped, jumped + step, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS),
                no_info)  # fmt: skip
     assert buffer.pending.tolist() == [4, 1, 4]
-    assert buffer.complete[:3, 1].all() and not buffer.complete[:4, [0, 2]].any()
+    assert buffer.complete[:3, 1].all()  # env 1's open slice was rewarded at the jump
+    assert not buffer.complete[:4, [0, 2]].any()
 
 
 def test_replay_buffer_pickles_with_its_shaper(tmp_path):
@@ -260,9 +265,11 @@ def test_dqn_learns_from_the_stl_replay_buffer(algo):
                                            partial_length=15))  # fmt: skip
     model.learn(300)
     buffer = model.replay_buffer
-    assert isinstance(buffer, STLReplayBuffer) and model._n_updates > 0
-    done = buffer.rewards[:buffer.pos][buffer.complete[:buffer.pos]]
-    assert done.size > 0 and ((done >= 0) & (done <= 1)).all()
+    assert isinstance(buffer, STLReplayBuffer)
+    assert model._n_updates > 0
+    done = buffer.rewards[: buffer.pos][buffer.complete[: buffer.pos]]
+    assert done.size > 0
+    assert ((done >= 0) & (done <= 1)).all()
 
 
 @pytest.mark.parametrize("algo", [SAC, TD3])
@@ -275,7 +282,8 @@ def test_continuous_off_policy_learners_use_the_stl_replay_buffer(algo):
                  replay_buffer_kwargs=dict(shaper=shaper, signal_map={"cos_theta": 0}))  # fmt: skip
     model.learn(150)
     buffer = model.replay_buffer
-    assert buffer.complete[: buffer.pos].all()  # rewarded on arrival
+    buffer.update_rewards()
+    assert buffer.complete[: buffer.pos].all()  # no partial signal to wait for
     cos_theta = buffer.next_observations[: buffer.pos, 0, 0]
     np.testing.assert_allclose(buffer.rewards[4 : buffer.pos, 0],
                                [min(cos_theta[t - 4 : t + 1]) - 0.9 for t in range(4, buffer.pos)],
@@ -288,6 +296,7 @@ def test_qrdqn_uses_the_stl_replay_buffer():
                           policy_kwargs=TINY, device="cpu", replay_buffer_class=STLReplayBuffer,
                           replay_buffer_kwargs=dict(shaper=EnvReward()))  # fmt: skip
     model.learn(200)
+    model.replay_buffer.update_rewards()
     assert model.replay_buffer.complete[: model.replay_buffer.pos].all()
 
 
@@ -300,5 +309,32 @@ def test_on_policy_learners_learn_from_the_stl_rollout_buffer(algo, n_steps, par
                                             partial_length=partial), **extra)  # fmt: skip
     model.learn(300, callback=STLRolloutCallback())
     buffer = model.rollout_buffer
-    assert isinstance(buffer, STLRolloutBuffer) and model._n_updates > 0
+    assert isinstance(buffer, STLRolloutBuffer)
+    assert model._n_updates > 0
     assert ((buffer.shaped_rewards >= 0) & (buffer.shaped_rewards <= 1)).all()
+
+
+def test_replay_buffer_rewards_rows_before_wrap_around_overwrites_them():
+    """Without any sample (a long learning_starts), rows are still rewarded in time."""
+    venv = _venv()
+    rows = 20  # per env: 4 * PARTIAL waiting transitions would not fit
+    buffer = STLReplayBuffer(rows * N_ENVS, venv.observation_space, venv.action_space,
+                             n_envs=N_ENVS, shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
+                             partial_length=PARTIAL)  # fmt: skip
+    rng = np.random.default_rng(1)
+    obs, log = venv.reset(), []
+    for _ in range(90):
+        new_obs, rewards, dones, infos = venv.step(rng.integers(0, 2, size=N_ENVS))
+        next_obs = new_obs.copy()
+        for i in np.flatnonzero(dones):
+            next_obs[i] = infos[i]["terminal_observation"]
+        truncated = np.array([info.get("TimeLimit.truncated", False) for info in infos])
+        buffer.add(obs, next_obs, np.zeros((N_ENVS, 1)), rewards, dones, infos)
+        log.append((next_obs, dones & ~truncated, truncated))
+        obs = new_obs
+        assert len(buffer._waiting) + buffer.recorder.pending.max() <= rows
+    buffer.update_rewards()
+    expected = _expected(log, sliding=False)
+    for t in range(len(log) - rows, len(log)):
+        done = buffer.complete[t % rows]
+        np.testing.assert_allclose(buffer.rewards[t % rows][done], expected[t][done], rtol=1e-6)

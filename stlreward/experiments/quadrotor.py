@@ -1,0 +1,494 @@
+"""Case study 2 (paper, Sec. V-B): quadrotor position control with PPO, STL-shaped against vanilla.
+
+Every arm trains the same learner (PPO, Table II) with the same hyperparameters on
+``stlreward/Quadrotor-v0``; only the reward the learner sees differs:
+
+* ``vanilla``: the env's own reward, the paper's eq. (6) (Hwangbo et al.).
+* ``bhnr``: BHNR rewards of spec (7), ``G(F[0,5](‖x − g‖ ≤ 0.05) ∧ ‖θ̇‖ ≤ 5°/s)``, classical
+  semantics, partial signals of 100 steps (Table II), delivered by ``STLRolloutBuffer``.
+* ``tltl``: the robustness of the whole episode at its last step (Li, Vasile & Belta).
+* ``past_window``: the robustness of spec (7) on the last w steps, as public
+  re-implementations do.
+
+Termination. Classical BHNR rewards, like reward (6), are mostly negative, so an episode that
+can end early teaches the agent to end it (design.md, "Termination and evaluation"). The env's
+default is kept: a crash does not end the episode (``env.terminate_on_collision = False``); the
+quadrotor lies on the ground collecting bad rewards until the 1000-step (5 s) time limit, a
+truncation that PPO bootstraps. No step ever terminates, so the STL arms' ``terminal_reward``
+never applies; it must still be a number under classical semantics (⊥ = −∞), and its default is
+the bound that stays safe if termination is switched on: −60.5 / (1 − γ) = −1210, the
+discounted return of the worst rate margin (5°/s − ‖θ̇‖ with every body rate at the gyro clip,
+‖θ̇‖ ≤ 60.5 rad/s) at every later step. With ``terminate_on_collision = True`` the vanilla arm
+keeps reward (6) at the crash (there is no finite worst for it), so crashing can pay there.
+
+Each run logs its training episodes (``episodes.csv``: the return under reward (6), whatever
+the arm), its rollouts (``rollouts.csv``: the mean per step of its own reward and of (6)),
+periodic evaluations (``eval.csv``), TensorBoard scalars (``tb/``) and the final evaluation's
+paths (``trajectories.npz``), and returns the final evaluation's metrics on fixed held-out
+goals.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.env_util import make_vec_env
+
+import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
+from stlreward.envs import QuadrotorVectorEnv
+from stlreward.envs.quadrotor_v0 import DEFAULT_MAX_EPISODE_STEPS, DT
+from stlreward.experiments._sb3 import (
+    PeriodicEvaluation,
+    RolloutRewardLogger,
+    steps_to_solve,
+    summary,
+    write_rows,
+)
+from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.report import (
+    Metric,
+    TrainingCurve,
+    load_runs,
+    plot_trajectories,
+    write_report,
+)
+from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
+from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback
+from stlreward.integrations.sb3.callbacks import EpisodeLogger
+from stlreward.semantics import robustness
+from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
+
+__all__ = [
+    "ARMS",
+    "EnvConfig",
+    "EvaluationConfig",
+    "LearnerConfig",
+    "QuadrotorConfig",
+    "ShapingConfig",
+    "evaluate",
+    "episode_metrics",
+    "rollout",
+    "run_experiment",
+    "run_specs",
+    "train",
+]
+
+ENV_ID = "stlreward/Quadrotor-v0"
+SPEC = "G(F[0,5](norm(pos - goal) <= 0.05) & norm(omega) <= 5 deg/s)"
+SIGNALS = {"pos": slice(0, 3), "goal": slice(12, 15), "omega": slice(9, 12)}
+"""Spec (7)'s signals in the observation: position, goal, body rates (vector signals)."""
+ARMS = ("vanilla", "bhnr", "tltl", "past_window")
+GOAL_RADIUS = 0.05
+"""Spec (7): within 5 cm of the goal ..."""
+GOAL_TIME = 5.0
+"""... within 5 s ..."""
+MAX_RATE = math.radians(5.0)
+"""... with ‖θ̇‖ at most 5°/s."""
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """PPO: Table II of the paper; what it leaves open is SB3's default."""
+
+    gamma: float = 0.95
+    """discount factor (Table II)"""
+    learning_rate: float = 1e-3
+    """Adam learning rate (Table II)"""
+    vf_coef: float = 0.5
+    """value loss coefficient (Table II)"""
+    ent_coef: float = 0.01
+    """entropy coefficient (Table II)"""
+    max_grad_norm: float = 0.5
+    """gradient norm clip (Table II)"""
+    n_envs: int = 4
+    """parallel workers, each an env collecting rollouts (Table II)"""
+    n_steps: int = 100
+    """rollout length per worker (Table II): 4 × 100 = 400 steps per update"""
+    batch_size: int = 32
+    """minibatch (Table II); 400 is not a multiple, so each epoch ends with one of 16"""
+    clip_range: float = 0.2
+    """PPO's clipping parameter ±ε (Table II)"""
+    n_epochs: int = 10
+    """epochs per update (SB3's default; Table II does not say)"""
+    gae_lambda: float = 0.95
+    """GAE λ (SB3's default; Table II does not say)"""
+    net_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the separate tanh policy and value MLPs (SB3's default)"""
+
+
+@dataclass(frozen=True)
+class ShapingConfig:
+    """The STL arms' rewards."""
+
+    spec: str = SPEC
+    """spec (7) of the paper"""
+    semantics: str = "classical"
+    """the paper monitors spec (7) with the classical quantitative semantics"""
+    partial_length: int = 100
+    """τ_p, steps per partial signal (Table II); dividing n_steps keeps every slice full"""
+    past_window: int = 100
+    """w of the past_window baseline"""
+    terminal_reward: float = -1210.0
+    """reward of a terminating step for bhnr and past_window (never used unless
+    env.terminate_on_collision): −60.5 / (1 − γ), the worst rate margin's discounted return"""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment, the same for every arm."""
+
+    terminate_on_collision: bool = False
+    """end an episode on ground contact; off, so crashing is never a way out of bad rewards"""
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Deterministic evaluation on fixed, held-out goals."""
+
+    episodes: int = 20
+    """episodes per evaluation (fixed seeds: the same starts and goals for every arm and run)"""
+    every: int = 50_000
+    """env steps between evaluations during training (0: only at the end)"""
+    seed: int = 1_000_000
+    """first evaluation episode's seed; training seeds are small, so these are held out"""
+    trajectories: int = 3
+    """episodes of the final evaluation whose paths are kept for the 3-D figure"""
+    solved_success: float = 0.9
+    """an evaluation with at least this success rate counts as solving"""
+    solved_consecutive: int = 2
+    """steps-to-solve: the first of this many consecutive solving evaluations"""
+
+
+@dataclass(frozen=True)
+class QuadrotorConfig:
+    """The whole experiment: arms × seeds, each a run of ``steps`` env steps (all workers)."""
+
+    arms: tuple[str, ...] = ("vanilla", "bhnr")
+    """the paper's two arms; add "tltl", "past_window" for the baselines"""
+    seeds: int = 10
+    steps: int = 1_000_000
+    """env steps per run, summed over the n_envs workers (rounded up to whole rollouts)"""
+    workers: int = 2
+    """parallel runs (processes with one torch thread each)"""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+
+    def __post_init__(self) -> None:
+        unknown = [arm for arm in self.arms if arm not in ARMS]
+        if unknown:
+            raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
+        if self.seeds < 1 or self.steps < 1 or self.workers < 1:
+            raise ConfigError(
+                "seeds, steps and workers must be positive, received "
+                f"{self.seeds}, {self.steps}, {self.workers}"
+            )
+        evaluation = self.evaluation
+        if evaluation.episodes < 1 or evaluation.every < 0:
+            raise ConfigError(
+                "evaluation.episodes must be positive and evaluation.every >= 0, received "
+                f"{evaluation.episodes}, {evaluation.every}"
+            )
+        if not 0 <= evaluation.trajectories <= evaluation.episodes:
+            raise ConfigError(
+                f"evaluation.trajectories must be in 0 … episodes ({evaluation.episodes}), "
+                f"received {evaluation.trajectories}"
+            )
+
+
+def run_specs(config: QuadrotorConfig) -> list[RunSpec]:
+    """One run per arm and seed; each carries the whole config, so its folder reproduces it."""
+    params = to_mapping(config)
+    for key in ("arms", "seeds", "workers"):
+        params.pop(key)
+    return [
+        RunSpec("quadrotor", arm, seed, params)
+        for arm in config.arms
+        for seed in range(config.seeds)
+    ]
+
+
+# ----------------------------------------------------------------------------------------------
+# One run
+
+
+def _shaper(arm: str, shaping: ShapingConfig) -> Any:
+    if arm == "vanilla":
+        return EnvReward()
+    if arm == "bhnr":
+        return BHNR(shaping.spec, shaping.semantics, DT, terminal_reward=shaping.terminal_reward)
+    if arm == "tltl":
+        return EpisodeRobustness(shaping.spec, shaping.semantics, DT)
+    return PastWindowRobustness(
+        shaping.spec,
+        window=shaping.past_window,
+        semantics=shaping.semantics,
+        dt=DT,
+        terminal_reward=shaping.terminal_reward,
+    )
+
+
+def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
+    """Train one arm and seed; log to the run's folder; return the final evaluation's metrics."""
+    config = from_mapping(QuadrotorConfig, {**spec.params, "arms": [spec.arm], "seeds": 1})
+    learner, evaluation = config.learner, config.evaluation
+    # SB3's make_vec_env asks for render_mode="rgb_array", which the env refuses; every
+    # worker's env is wrapped in a Monitor, so episodes.csv logs reward (6) for every arm.
+    envs = make_vec_env(
+        ENV_ID,
+        n_envs=learner.n_envs,
+        seed=spec.seed,
+        env_kwargs={
+            "render_mode": None,
+            "terminate_on_collision": config.env.terminate_on_collision,
+        },
+    )
+    model = PPO(
+        "MlpPolicy",
+        envs,
+        gamma=learner.gamma,
+        learning_rate=learner.learning_rate,
+        vf_coef=learner.vf_coef,
+        ent_coef=learner.ent_coef,
+        max_grad_norm=learner.max_grad_norm,
+        n_steps=learner.n_steps,
+        batch_size=learner.batch_size,
+        clip_range=learner.clip_range,
+        n_epochs=learner.n_epochs,
+        gae_lambda=learner.gae_lambda,
+        policy_kwargs={"net_arch": list(learner.net_arch)},
+        rollout_buffer_class=STLRolloutBuffer,
+        rollout_buffer_kwargs={
+            "shaper": _shaper(spec.arm, config.shaping),
+            "signal_map": SIGNALS,
+            "partial_length": config.shaping.partial_length,
+        },
+        tensorboard_log=str(context.dir / "tb"),
+        seed=spec.seed,
+        device="cpu",  # a small MLP: a GPU only adds transfers
+        verbose=0,
+    )
+
+    progress = PeriodicEvaluation(
+        lambda m: evaluate(m, evaluation, config.env), evaluation.every, config.steps, context
+    )
+    rewards = RolloutRewardLogger(context.dir / "rollouts.csv")
+    callbacks = [STLRolloutCallback(), EpisodeLogger(context.dir / "episodes.csv"), rewards]
+    start = time.perf_counter()
+    model.learn(config.steps, callback=CallbackList([*callbacks, progress]), tb_log_name="run")
+    training_seconds = time.perf_counter() - start - progress.seconds
+
+    episodes = rollout(model, evaluation, config.env)
+    final = episode_metrics(episodes)
+    progress.add(model.num_timesteps, final)
+    write_rows(context.dir / "eval.csv", progress.rows)
+    _save_trajectories(context.dir / "trajectories.npz", episodes, evaluation.trajectories)
+    means = summary(final)
+    return {
+        **{key: None if math.isnan(value) else value for key, value in means.items()},
+        "steps_to_solve": steps_to_solve(
+            progress.rows, "success", evaluation.solved_success, evaluation.solved_consecutive
+        ),
+        "train_steps_per_s": model.num_timesteps / training_seconds,
+        "reward_per_step": float(np.mean(rewards.rewards)),
+        "eval_success": final["success"].tolist(),
+        "eval_final_distance": final["final_distance"].tolist(),
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Evaluation
+
+
+class Episodes(NamedTuple):
+    """Evaluation episodes, padded to the longest.
+
+    Attributes:
+        states: observations, shape ``(episodes, T + 1, 16)``: the reset observation, then the
+            state each action reached; rows past an episode's end are NaN.
+        rewards: reward (6) of each step, shape ``(episodes, T)``, NaN past the end.
+        lengths: steps per episode, shape ``(episodes,)``.
+    """
+
+    states: NDArray[np.float64]
+    rewards: NDArray[np.float64]
+    lengths: NDArray[np.intp]
+
+
+def rollout(model: Any, evaluation: EvaluationConfig, env: EnvConfig) -> Episodes:
+    """Run the deterministic policy once on each fixed evaluation episode.
+
+    Episode i starts from the env reset with seed ``evaluation.seed + i`` (one batched
+    :class:`~stlreward.envs.QuadrotorVectorEnv`, whose sub-env i is that env) and runs until
+    it ends (the 1000-step time limit, or a crash if ``env.terminate_on_collision``).
+
+    Args:
+        model: anything with SB3's ``predict(obs, deterministic=True)``.
+        evaluation: the episodes.
+        env: the environment's settings (as in training).
+    """
+    envs = QuadrotorVectorEnv(
+        evaluation.episodes,
+        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+        terminate_on_collision=env.terminate_on_collision,
+    )
+    obs, _ = envs.reset(seed=evaluation.seed)
+    states, rewards = [obs.astype(np.float64)], []
+    lengths = np.zeros(evaluation.episodes, dtype=np.intp)
+    active = np.ones(evaluation.episodes, dtype=bool)
+    while active.any():
+        # One batched forward pass; ended episodes' sub-envs autoreset and are masked out.
+        actions, _ = model.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, _ = envs.step(actions)
+        states.append(np.where(active[:, None], obs, np.nan))
+        rewards.append(np.where(active, reward, np.nan))
+        lengths += active
+        active &= ~(terminated | truncated)
+    return Episodes(np.stack(states, axis=1), np.stack(rewards, axis=1), lengths)
+
+
+def episode_metrics(episodes: Episodes) -> dict[str, NDArray[np.float64]]:
+    """Per-episode metrics of evaluation episodes.
+
+    Returns:
+        Arrays of shape ``(episodes,)``: ``success`` (1 where the quadrotor came within 5 cm
+        of the goal within 5 s); ``time_to_goal`` (seconds to the first such step, NaN if
+        never); ``final_distance`` (m, at the last step); ``rate_violation`` (share of steps
+        with ‖θ̇‖ > 5°/s); ``crash`` (1 where the collision flag was ever set);
+        ``satisfied`` (1 where spec (7) holds on the whole episode under classical
+        semantics, ρ > 0); ``env_return`` (the episode's return under reward (6)).
+    """
+    rows = [
+        _metrics(episodes.states[i, 1 : length + 1], episodes.rewards[i, :length])
+        for i, length in enumerate(episodes.lengths)
+    ]
+    return {key: np.array([row[key] for row in rows]) for key in rows[0]}
+
+
+def _metrics(states: NDArray[np.float64], rewards: NDArray[np.float64]) -> dict[str, float]:
+    # states: shape [T, 16], the state each of the episode's T actions reached
+    distance = np.linalg.norm(states[:, 0:3] - states[:, 12:15], axis=1)
+    reached = distance[: round(GOAL_TIME / DT)] <= GOAL_RADIUS
+    signals = {"pos": states[:, 0:3], "goal": states[:, 12:15], "omega": states[:, 9:12]}
+    rho = robustness(SPEC, signals, "classical", DT)[0]
+    return {
+        "success": float(reached.any()),
+        # sample k is the state after k + 1 control periods
+        "time_to_goal": float((np.argmax(reached) + 1) * DT) if reached.any() else math.nan,
+        "final_distance": float(distance[-1]),
+        "rate_violation": float((np.linalg.norm(states[:, 9:12], axis=1) > MAX_RATE).mean()),
+        "crash": float(states[:, 15].any()),
+        "satisfied": float(rho > 0),
+        "env_return": float(rewards.sum()),
+    }
+
+
+def evaluate(
+    model: Any, evaluation: EvaluationConfig, env: EnvConfig
+) -> dict[str, NDArray[np.float64]]:
+    """Per-episode metrics (:func:`episode_metrics`) of the policy on the evaluation episodes."""
+    return episode_metrics(rollout(model, evaluation, env))
+
+
+def _save_trajectories(path: Path, episodes: Episodes, count: int) -> None:
+    """The first ``count`` episodes' positions (reset state first) and goals, for the 3-D plot."""
+    np.savez_compressed(
+        path,
+        positions=episodes.states[:count, :, 0:3],
+        goals=episodes.states[:count, 0, 12:15],
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# The experiment: runs, then the figures and the table
+
+
+METRICS = (
+    Metric("success", "success (5 cm within 5 s), %", scale=100.0),
+    Metric("final_distance", "final distance, m", "{:.3f}"),
+    Metric("time_to_goal", "time to goal, s (successes)", "{:.2f}"),
+    Metric("rate_violation", "steps with ‖θ̇‖ > 5°/s, %", scale=100.0),
+    Metric("crash", "crashed, %", scale=100.0),
+    Metric("satisfied", "spec (7) satisfied, %", scale=100.0),
+    Metric("env_return", "eval. return of reward (6)", "{:.2f}"),
+    Metric("reward_per_step", "own reward per step (training)", "{:.4f}"),
+    Metric("steps_to_solve", "steps to solve", "{:.0f}"),
+    Metric("train_steps_per_s", "training env steps/s", "{:.0f}"),
+)
+PANELS = (
+    ("success", "evaluation success rate (fixed goals)"),
+    ("final_distance", "evaluation final distance to goal [m]"),
+)
+TRAINING = TrainingCurve(
+    "reward",
+    "own reward, normalised per arm",
+    log="rollouts.csv",
+    unit="rollout",
+    normalise=True,
+)
+"""The paper's Fig. 3 reading: each arm's own reward, mapped to [0, 1] over that arm's runs."""
+
+
+def run_experiment(
+    config: QuadrotorConfig, out: str | Path, command: str = "", quiet: bool = False
+) -> Path:
+    """Run (or resume) every arm × seed, then write the figures and ``report.md`` into ``out``.
+
+    Writes ``config.json``, ``quadrotor.png`` (learning curves) and
+    ``quadrotor_trajectories.png`` (final evaluation paths of each arm's first seed).
+
+    Returns:
+        The path of ``report.md``.
+    """
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(root / "config.json", to_mapping(config))
+    run_all(run_specs(config), f"{__name__}:train", root, workers=config.workers, quiet=quiet)
+    figure, table = write_report(
+        root,
+        METRICS,
+        PANELS,
+        config.steps,
+        "Quadrotor, PPO: vanilla reward (6) against STL-shaped rewards of spec (7)",
+        "quadrotor.png",
+        order=ARMS,
+        training=TRAINING,
+    )
+    paths = plot_trajectories(
+        root / "quadrotor_trajectories.png",
+        load_runs(root, ARMS),
+        "Final evaluation paths (circle: start, star: goal)",
+        episodes=config.evaluation.trajectories,
+    )
+    evaluation = config.evaluation
+    report = root / "report.md"
+    report.write_text(
+        "# Quadrotor: PPO, vanilla reward (6) against STL-shaped rewards of spec (7)\n\n"
+        + (f"Command: `{command}`\n\n" if command else "")
+        + f"Config: `{root / 'config.json'}`. Each cell: mean [95 % CI] over seeds; evaluation "
+        f"of the deterministic policy on {evaluation.episodes} fixed held-out goals (seeds "
+        f"{evaluation.seed} …). Success: within {GOAL_RADIUS * 100:g} cm of the goal within "
+        f"{GOAL_TIME:g} s; time to goal: over the successful episodes only (runs with one / "
+        f"all). Steps to solve: the first of {evaluation.solved_consecutive} consecutive "
+        f"evaluations with success >= {evaluation.solved_success:.0%}. Own reward per step: "
+        "the scale of the reward each arm was trained on. Episodes do not end on a crash "
+        f"(terminate_on_collision={config.env.terminate_on_collision}); terminal reward of "
+        f"the STL arms: {config.shaping.terminal_reward:g}.\n\n"
+        + table
+        + f"\n\n![learning curves]({figure.name})\n\n"
+        "First panel: each arm's own training reward (mean per step over each rollout), "
+        "mapped to [0, 1] by that arm's minimum and maximum over its runs (the paper's "
+        "Remark: the two rewards differ in scale by orders of magnitude); compare shapes, "
+        "not levels. The evaluation panels are arm-independent.\n\n"
+        f"![trajectories]({paths.name})\n"
+    )
+    return report

@@ -1,0 +1,209 @@
+"""The quadrotor case study: its config, its evaluation metrics by hand, a tiny run end to end."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import stlreward as sr
+from stlreward.cli.main import main
+from stlreward.experiments import quadrotor
+from stlreward.experiments._sb3 import steps_to_solve, summary
+from stlreward.experiments.config import ConfigError, from_mapping
+from stlreward.experiments.quadrotor import (
+    EnvConfig,
+    EvaluationConfig,
+    LearnerConfig,
+    QuadrotorConfig,
+)
+from stlreward.experiments.report import TrainingCurve, _training_curves
+
+HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
+
+
+class ConstantController:
+    """A stand-in for a trained model: the same four motor commands whatever it sees."""
+
+    def __init__(self, command: float) -> None:
+        self.command = command
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        assert deterministic
+        return np.full((len(obs), 4), self.command, dtype=np.float32), None
+
+
+def hand_metrics(command: float, seed: int) -> dict[str, float]:
+    """One episode on the single env with a Python loop, the metrics computed step by step."""
+    env = gym.make("stlreward/Quadrotor-v0")
+    obs, _ = env.reset(seed=seed)
+    states, total, done = [], 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(np.full(4, command, dtype=np.float32))
+        states.append(obs.astype(np.float64))
+        total += float(reward)
+        done = terminated or truncated
+    first_reach, violations, crashed = None, 0, False
+    for k, s in enumerate(states):
+        distance = math.dist(s[0:3], s[12:15])
+        if first_reach is None and distance <= 0.05 and (k + 1) * 0.005 <= 5.0:
+            first_reach = k
+        violations += math.hypot(*s[9:12]) > math.radians(5)
+        crashed = crashed or s[15] == 1.0
+    s = np.array(states)
+    rho = sr.robustness(
+        quadrotor.SPEC, {"pos": s[:, 0:3], "goal": s[:, 12:15], "omega": s[:, 9:12]}, dt=0.005
+    )
+    return {
+        "success": float(first_reach is not None),
+        "time_to_goal": math.nan if first_reach is None else (first_reach + 1) * 0.005,
+        "final_distance": math.dist(s[-1, 0:3], s[-1, 12:15]),
+        "rate_violation": violations / len(states),
+        "crash": float(crashed),
+        "satisfied": float(rho[0] > 0),
+        "env_return": total,
+        "length": len(states),
+    }
+
+
+@pytest.mark.parametrize("command", [HOVER, -1.0])
+def test_evaluation_metrics_match_a_hand_computation(command: float) -> None:
+    evaluation = EvaluationConfig(episodes=3, seed=7)
+    episodes = quadrotor.rollout(ConstantController(command), evaluation, EnvConfig())
+    metrics = quadrotor.episode_metrics(episodes)
+    assert episodes.states.shape == (3, 1001, 16)
+    for i in range(3):
+        expected = hand_metrics(command, 7 + i)
+        assert episodes.lengths[i] == expected.pop("length") == 1000
+        for key, value in expected.items():
+            np.testing.assert_allclose(metrics[key][i], value, rtol=1e-6, err_msg=key)
+    if command == -1.0:  # motors off: every quadrotor falls from about 1 m and lies there
+        np.testing.assert_array_equal(metrics["crash"], 1.0)
+        np.testing.assert_array_equal(metrics["success"], 0.0)
+        assert (metrics["final_distance"] >= 0.5).all()  # goals are at least 0.5 m up
+
+
+def test_evaluation_with_crash_termination_masks_ended_episodes() -> None:
+    evaluation = EvaluationConfig(episodes=2, seed=3)
+    env = EnvConfig(terminate_on_collision=True)
+    episodes = quadrotor.rollout(ConstantController(-1.0), evaluation, env)
+    assert (episodes.lengths < 1000).all()  # each episode ended at its crash
+    for i, length in enumerate(episodes.lengths):
+        assert episodes.states[i, length, 15] == 1.0  # the crash is the last sample
+        assert np.isnan(episodes.states[i, length + 1 :]).all()
+        assert np.isnan(episodes.rewards[i, length:]).all()
+    np.testing.assert_array_equal(quadrotor.episode_metrics(episodes)["crash"], 1.0)
+
+
+def test_config_defaults_are_table_ii() -> None:
+    learner = LearnerConfig()
+    assert (learner.gamma, learner.learning_rate) == (0.95, 1e-3)
+    assert (learner.vf_coef, learner.ent_coef, learner.max_grad_norm) == (0.5, 0.01, 0.5)
+    assert (learner.n_envs, learner.n_steps, learner.batch_size) == (4, 100, 32)
+    assert learner.clip_range == 0.2
+    config = QuadrotorConfig()
+    assert config.shaping.partial_length == 100
+    assert config.shaping.semantics == "classical"
+    assert sr.parse(config.shaping.spec) == sr.parse(
+        "always(eventually[0:5](norm(pos - goal) <= 0.05) and norm(omega) <= 5 deg/s)"
+    )
+    assert config.env.terminate_on_collision is False
+    assert config.shaping.terminal_reward == pytest.approx(-60.5 / (1 - learner.gamma))
+    assert config.evaluation.episodes >= 20
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"arms": ["vanilla", "bnhr"]}, "unknown arm 'bnhr'"),
+        ({"steps": 0}, "must be positive"),
+        ({"evaluation": {"trajectories": 30}}, r"trajectories must be in 0 … episodes \(20\)"),
+        ({"learner": {"n_epoch": 4}}, "unknown key 'n_epoch'"),
+    ],
+)
+def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        from_mapping(QuadrotorConfig, data)
+
+
+def test_summary_and_steps_to_solve() -> None:
+    means = summary({"a": np.array([1.0, 3.0]), "t": np.array([np.nan, 2.0]),
+                     "n": np.array([np.nan])})  # fmt: skip
+    assert means["a"] == 2.0 and means["t"] == 2.0 and math.isnan(means["n"])  # noqa: PT018
+    rows = [{"step": s, "success": v} for s, v in [(1, 1.0), (2, 0.5), (3, 0.9), (4, 0.95)]]
+    assert steps_to_solve(rows, "success", 0.9, 2) == 3
+    assert steps_to_solve(rows, "success", 0.9, 3) is None
+
+
+def test_normalised_training_curve_spans_zero_to_one(tmp_path: Path) -> None:
+    runs = []
+    for seed, scale in enumerate((1.0, 3.0)):
+        folder = tmp_path / f"bhnr__seed{seed}"
+        folder.mkdir()
+        rows = [[step, -scale * 100 / step] for step in (100, 200, 300, 400)]
+        with open(folder / "rollouts.csv", "w", newline="") as handle:
+            csv.writer(handle).writerows([["step", "reward"], *rows])
+        runs.append((folder, {}))
+    grid = np.array([100.0, 200.0, 300.0, 400.0])
+    curve = TrainingCurve("reward", "reward", log="rollouts.csv", normalise=True)
+    curves = _training_curves(runs, grid, 1, curve)
+    assert curves.min() == 0.0 and curves.max() == 1.0  # noqa: PT018
+    raw = _training_curves(runs, grid, 1, TrainingCurve("reward", "reward", log="rollouts.csv"))
+    np.testing.assert_allclose(curves, (raw - raw.min()) / (raw.max() - raw.min()))
+
+
+def test_tiny_experiment_writes_runs_figures_and_report(tmp_path: Path) -> None:
+    config = QuadrotorConfig(
+        seeds=1,
+        steps=800,
+        workers=1,
+        evaluation=EvaluationConfig(episodes=2, every=400, trajectories=2),
+    )
+    config = dataclasses.replace(config, learner=dataclasses.replace(config.learner, n_epochs=2))
+    report = quadrotor.run_experiment(config, tmp_path, quiet=True)
+    text = report.read_text()
+    assert "| vanilla | 1 |" in text and "| bhnr | 1 |" in text  # noqa: PT018
+    for name in ("quadrotor.png", "quadrotor_trajectories.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    scales = {}
+    for arm in ("vanilla", "bhnr"):
+        run = tmp_path / f"{arm}__seed0"
+        result = json.loads((run / "result.json").read_text())["result"]
+        assert len(result["eval_success"]) == 2
+        assert result["train_steps_per_s"] > 0
+        with open(run / "eval.csv") as handle:
+            assert [int(float(r["step"])) for r in csv.DictReader(handle)] == [400, 800]
+        with open(run / "rollouts.csv") as handle:
+            rollouts = list(csv.DictReader(handle))
+        assert [int(r["step"]) for r in rollouts] == [400, 800]
+        scales[arm] = float(rollouts[-1]["reward"]) / float(rollouts[-1]["env_reward"])
+        with np.load(run / "trajectories.npz") as data:
+            assert data["positions"].shape == (2, 1001, 3)
+            assert data["goals"].shape == (2, 3)
+        assert list((run / "tb").glob("run_*/events.out.tfevents.*"))
+    # vanilla learns from reward (6) itself; bhnr from robustness values hundreds of times larger
+    assert scales["vanilla"] == pytest.approx(1.0, rel=1e-5)
+    assert scales["bhnr"] > 10
+    # a second start finds every run finished and only redraws the report
+    assert quadrotor.run_experiment(config, tmp_path, quiet=True) == report
+
+
+def test_cli_runs_the_quadrotor_case(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "tiny.toml"
+    config.write_text("[learner]\nn_epochs = 1\n[evaluation]\nepisodes = 1\ntrajectories = 1\n")
+    out = tmp_path / "out"
+    argv = ["experiment", "quadrotor", "--config", str(config), "--seeds", "1", "--steps", "400"]
+    assert (
+        main([*argv, "--workers", "1", "--arms", "bhnr", "--eval-every", "0", "--out", str(out)])
+        == 0
+    )
+    assert "| bhnr | 1 |" in capsys.readouterr().out
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["steps"] == 400 and saved["learner"]["n_epochs"] == 1  # noqa: PT018
+    assert main([*argv, "--arms", "nope", "--out", str(out)]) == 2
