@@ -41,7 +41,14 @@ from stlreward.semantics import (
     compile_formula,
     robustness,
 )
-from stlreward.shaping import BHNR
+from stlreward.shaping import (
+    BHNR,
+    EnvReward,
+    EpisodeRobustness,
+    PartialSignalRecorder,
+    PastWindowRobustness,
+    SignalMap,
+)
 
 __version__ = "0.1.0"
 
@@ -50,14 +57,19 @@ __all__ = [
     "FILTERING",
     "Algebra",
     "BHNR",
+    "EnvReward",
+    "EpisodeRobustness",
     "F",
     "Filtering",
     "Formula",
     "G",
     "Interval",
+    "PartialSignalRecorder",
+    "PastWindowRobustness",
     "Plan",
     "STLError",
     "Signal",
+    "SignalMap",
     "Smooth",
     "U",
     "always",

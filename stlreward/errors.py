@@ -18,6 +18,7 @@ __all__ = [
     "SignalShapeError",
     "SignalValueError",
     "SemanticsError",
+    "ShapingError",
     "DependencyNotInstalled",
 ]
 
@@ -69,6 +70,10 @@ class SignalValueError(SignalError):
 
 class SemanticsError(STLError, ValueError):
     """An unknown semantics name, or an algebra that is not usable."""
+
+
+class ShapingError(STLError, ValueError):
+    """A reward shaper, recorder or learner buffer was given an invalid option."""
 
 
 class DependencyNotInstalled(STLError, ImportError):

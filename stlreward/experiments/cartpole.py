@@ -18,7 +18,6 @@ share inside |θ| < 2° and |x| < 0.5.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
+from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, write_rows
 from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
 from stlreward.experiments.report import Metric, write_report
 from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
@@ -219,28 +219,21 @@ def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         verbose=0,
     )
 
-    evaluations: list[dict[str, float]] = []
-
-    class Progress(BaseCallback):
-        def _on_step(self) -> bool:
-            step = self.num_timesteps
-            if evaluation.every and step % evaluation.every == 0 and step < config.steps:
-                evaluations.append({"step": step, **_summary(evaluate(self.model, evaluation))})
-                for key, value in evaluations[-1].items():
-                    self.logger.record(f"eval/{key}", value)
-            context.progress(step, config.steps)
-            return True
-
-    callbacks: list[BaseCallback] = [EpisodeLogger(context.dir / "episodes.csv"), Progress()]
+    periodic = PeriodicEvaluation(
+        lambda m: evaluate(m, evaluation), evaluation.every, config.steps, context
+    )
+    callbacks: list[BaseCallback] = [EpisodeLogger(context.dir / "episodes.csv"), periodic]
     if by_episodes:
         callbacks.append(EpisodeTargetSync(learner.target_update))
     model.learn(config.steps, callback=CallbackList(callbacks), tb_log_name="run")
     final = evaluate(model, evaluation)
-    evaluations.append({"step": config.steps, **_summary(final)})
-    _write_rows(context.dir / "eval.csv", evaluations)
+    row = periodic.add(config.steps, final)
+    write_rows(context.dir / "eval.csv", periodic.rows)
     return {
-        **_summary(final),
-        "steps_to_solve": _steps_to_solve(evaluations, evaluation),
+        **{key: value for key, value in row.items() if key != "step"},
+        "steps_to_solve": steps_to_solve(
+            periodic.rows, "length", evaluation.solved_length, evaluation.solved_consecutive
+        ),
         "eval_lengths": final["length"].tolist(),
     }
 
@@ -284,28 +277,6 @@ def _episode_metrics(states: np.ndarray) -> dict[str, float]:
         "drift_x_dot": float(np.abs(tail[:, 1]).mean()),
         "inside": float(inside.mean()),
     }
-
-
-def _summary(metrics: dict[str, np.ndarray]) -> dict[str, float]:
-    return {key: float(values.mean()) for key, values in metrics.items()}
-
-
-def _steps_to_solve(
-    evaluations: list[dict[str, float]], evaluation: EvaluationConfig
-) -> float | None:
-    streak = 0
-    for index, row in enumerate(evaluations):
-        streak = streak + 1 if row["length"] >= evaluation.solved_length else 0
-        if streak == evaluation.solved_consecutive:
-            return evaluations[index - streak + 1]["step"]
-    return None
-
-
-def _write_rows(path: Path, rows: list[dict[str, float]]) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 # ----------------------------------------------------------------------------------------------

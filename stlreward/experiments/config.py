@@ -5,17 +5,10 @@ A config file sets any subset of the fields, section by section (``[learner]``, 
 section and the keys known there, so a typo never silently runs the default.
 
 Example:
-    >>> from dataclasses import dataclass, field
-    >>> from stlreward.experiments.config import from_mapping
-    >>> @dataclass(frozen=True)
-    ... class Learner:
-    ...     gamma: float = 0.95
-    >>> @dataclass(frozen=True)
-    ... class Config:
-    ...     seeds: int = 10
-    ...     learner: Learner = field(default_factory=Learner)
-    >>> from_mapping(Config, {"learner": {"gamma": 0.99}})
-    Config(seeds=10, learner=Learner(gamma=0.99))
+    >>> from stlreward.experiments.cartpole import CartPoleConfig
+    >>> config = from_mapping(CartPoleConfig, {"seeds": 3, "learner": {"gamma": 0.99}})
+    >>> config.seeds, config.learner.gamma, config.learner.buffer_size
+    (3, 0.99, 2000)
 """
 
 from __future__ import annotations

@@ -6,6 +6,10 @@ temporary file, then rename), so a run killed midway leaves no result and is red
 the next time, and a finished run is never redone or duplicated. A run that raises is recorded
 in ``failed.json`` with its traceback and does not stop the others; the next start retries it.
 
+Where the runs execute is a :class:`Backend`: :class:`LocalBackend` (the default) runs them in
+this process or in parallel worker processes on this machine; ``backends.RayBackend`` runs them
+as Ray tasks, locally or on a cluster. Every backend leaves the same folders.
+
 Example:
     >>> import tempfile
     >>> from stlreward.experiments.runner import RunSpec, run_all
@@ -22,6 +26,7 @@ Example:
 
 from __future__ import annotations
 
+import abc
 import concurrent.futures as futures
 import importlib
 import json
@@ -32,14 +37,27 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 from stlreward.errors import STLError
 
-__all__ = ["ExperimentError", "RunContext", "RunSpec", "run_all", "write_json_atomic"]
+__all__ = [
+    "Backend",
+    "ExperimentError",
+    "LocalBackend",
+    "RunContext",
+    "RunLog",
+    "RunSpec",
+    "attempt_run",
+    "failure_record",
+    "limit_threads",
+    "run_all",
+    "save_record",
+    "write_json_atomic",
+]
 
 RESULT_FILE = "result.json"
 FAILED_FILE = "failed.json"
@@ -99,6 +117,9 @@ class RunContext:
 
 
 RunFunction = Callable[[RunSpec, RunContext], Mapping[str, Any]]
+Record = dict[str, Any]
+"""A run's record: ``spec`` and ``result`` (with ``elapsed_s``, ``finished_at``) if it finished,
+``spec``, ``error`` and ``traceback`` if it failed."""
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
@@ -127,39 +148,61 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def _worker_init(parent: int) -> None:
-    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-    # Runs in parallel each get one core: torch's default of one thread per core makes two
-    # busy processes several times slower than one thread each (measured on cart-pole).
-    os.environ["OMP_NUM_THREADS"] = "1"
+def limit_threads(count: int) -> None:
+    """Let torch (and OpenMP) in this process use ``count`` threads."""
+    # Runs in parallel each get their own cores: torch's default of one thread per core makes
+    # two busy processes several times slower than one thread each (measured on cart-pole).
+    os.environ["OMP_NUM_THREADS"] = str(count)
     try:
         import torch
     except ImportError:
         return
-    torch.set_num_threads(1)
+    torch.set_num_threads(count)
 
 
-def _execute(function: str | RunFunction, spec: RunSpec, directory: str) -> dict[str, Any]:
-    """Run one spec in its folder; write result.json (or failed.json) and return the record."""
-    run_dir = Path(directory)
+def _worker_init(parent: int) -> None:
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    limit_threads(1)
+
+
+def failure_record(spec: RunSpec, error: str, trace: str) -> Record:
+    """The record of a run that failed with ``error`` (one line) and its traceback."""
+    return {"spec": spec.to_json(), "error": error, "traceback": trace}
+
+
+def attempt_run(function: str | RunFunction, spec: RunSpec, run_dir: Path) -> Record:
+    """Run one spec with ``run_dir`` as its folder and return its record; write no record file.
+
+    An exception of the run function gives a failure record rather than propagating: a failed
+    run does not stop the others.
+    """
     start = time.time()
     try:
         result = dict(_resolve(function)(spec, RunContext(spec, run_dir)))
-    except Exception as error:  # a failed run is recorded and does not stop the others
-        record: dict[str, Any] = {
-            "spec": spec.to_json(),
-            "error": f"{type(error).__name__}: {error}",
-            "traceback": traceback.format_exc(),
-        }
-        write_json_atomic(run_dir / FAILED_FILE, record)
-        return record
-    record = {
+    except Exception as error:
+        return failure_record(spec, f"{type(error).__name__}: {error}", traceback.format_exc())
+    return {
         "spec": spec.to_json(),
         "result": result,
         "elapsed_s": round(time.time() - start, 3),
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    write_json_atomic(run_dir / RESULT_FILE, record)
+
+
+def save_record(run_dir: Path, record: Mapping[str, Any]) -> None:
+    """Write a record atomically: ``result.json`` if the run finished, else ``failed.json``.
+
+    Call it after everything else of the run is in its folder: ``result.json`` marks the run
+    finished.
+    """
+    write_json_atomic(run_dir / (FAILED_FILE if "error" in record else RESULT_FILE), record)
+
+
+def _execute(function: str | RunFunction, spec: RunSpec, directory: str) -> Record:
+    """Run one spec in its folder; write result.json (or failed.json) and return the record."""
+    run_dir = Path(directory)
+    record = attempt_run(function, spec, run_dir)
+    save_record(run_dir, record)
     return record
 
 

@@ -31,6 +31,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.errors import ShapingError
 from stlreward.logic import Formula, parse
 from stlreward.semantics import Algebra, Plan, compile_formula
 from stlreward.shaping._compiled import PicklablePlan
@@ -117,7 +118,7 @@ class _SpecShaper(PicklablePlan, CausalShaper):
         if scales:
             formula = scale_predicates(formula, scales)
         if not np.isfinite(nonfinite_reward):
-            raise ValueError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
+            raise ShapingError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
         self.spec: Formula = formula
         self.nonfinite_reward = float(nonfinite_reward)
         self.terminal_reward = check_terminal_reward(terminal_reward)
@@ -162,7 +163,7 @@ class EpisodeRobustness(_SpecShaper):
     def __init__(
         self,
         spec: str | Formula,
-        semantics: str | Algebra = "classical",
+        semantics: str | Algebra = "filtering",
         dt: float = 1.0,
         *,
         nonfinite_reward: float = 0.0,
@@ -193,7 +194,7 @@ class PastWindowRobustness(_SpecShaper):
             termination alike in both arms.
 
     Raises:
-        ValueError: ``window`` is not a positive integer.
+        ShapingError: ``window`` is not a positive integer.
     """
 
     def __init__(
@@ -208,7 +209,7 @@ class PastWindowRobustness(_SpecShaper):
         scales: Mapping[str, float] | None = None,
     ) -> None:
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-            raise ValueError(f"window must be a positive number of steps, received {window!r}")
+            raise ShapingError(f"window must be a positive number of steps, received {window!r}")
         super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
         self.window = window
         self.memory = window

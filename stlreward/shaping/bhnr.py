@@ -26,7 +26,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import FormulaError, MissingSignalError
+from stlreward.errors import FormulaError, MissingSignalError, ShapingError
 from stlreward.logic import Always, Eventually, Formula, parse
 from stlreward.semantics import Algebra, Plan, compile_formula
 from stlreward.shaping._compiled import PicklablePlan
@@ -63,7 +63,7 @@ class BHNR(PicklablePlan):
     Raises:
         FormulaError: the spec is not ``G φ`` / ``F φ`` with an unbounded outer operator, or a
             scale is invalid.
-        ValueError: ``terminal_reward`` is not "worst", a finite number or None.
+        ShapingError: ``terminal_reward`` is not "worst", a finite number or None.
 
     Example:
         >>> import numpy as np, stlreward as sr
@@ -119,9 +119,7 @@ class BHNR(PicklablePlan):
             values = np.where(np.isfinite(values), values, self.nonfinite_reward)
         return values
 
-    def sliding_rewards(
-        self, signal: Mapping[str, ArrayLike], length: int
-    ) -> NDArray[np.float64]:
+    def sliding_rewards(self, signal: Mapping[str, ArrayLike], length: int) -> NDArray[np.float64]:
         """The sliding variant: ``r[t] = ρ(φ, x[t : t + length], t)`` for every step t.
 
         Each step sees the ``length`` samples that follow it (itself included), cut at the end
@@ -135,7 +133,7 @@ class BHNR(PicklablePlan):
             Array of shape ``(*batch, T)``.
 
         Raises:
-            ValueError: ``length`` is not a positive integer.
+            ShapingError: ``length`` is not a positive integer.
             MissingSignalError: a signal the spec reads is not given.
 
         Note:
@@ -144,7 +142,7 @@ class BHNR(PicklablePlan):
             reach the end, share one more (their values at t only read ``x[t:]``).
         """
         if isinstance(length, bool) or not isinstance(length, int) or length < 1:
-            raise ValueError(f"length must be a positive integer, received {length!r}")
+            raise ShapingError(f"length must be a positive integer, received {length!r}")
         arrays = {}
         for name in self.signals:
             if name not in signal:
@@ -158,8 +156,9 @@ class BHNR(PicklablePlan):
             return self.rewards(arrays)
         # shape: (*batch, T - length + 1, length[, k]) windows, with the window axis before k
         windows = {
-            name: np.moveaxis(sliding_window_view(a, length, axis=time_axis[name]), -1,
-                              time_axis[name])  # fmt: skip
+            name: np.moveaxis(
+                sliding_window_view(a, length, axis=time_axis[name]), -1, time_axis[name]
+            )  # fmt: skip
             for name, a in arrays.items()
         }
         full = self.rewards(windows)[..., 0]

@@ -45,7 +45,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import SignalShapeError
+from stlreward.errors import ShapingError, SignalShapeError
 from stlreward.shaping._history import Batch, History, Labeller, Labels, by_length
 from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.bhnr import BHNR
@@ -107,7 +107,7 @@ class PartialSignalRecorder:
 
     Raises:
         MissingSignalError: the map lacks a signal the spec reads.
-        ValueError: ``partial_length`` missing or not positive for BHNR, ``sliding`` with a
+        ShapingError: ``partial_length`` missing or not positive for BHNR, ``sliding`` with a
             baseline, or ``num_envs`` < 1.
         SemanticsError: the shaper's ``terminal_reward="worst"`` under semantics unbounded below.
         TypeError: ``shaper`` is not a shaper.
@@ -141,7 +141,7 @@ class PartialSignalRecorder:
         sliding: bool = False,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, received {num_envs!r}")
+            raise ShapingError(f"num_envs must be a positive integer, received {num_envs!r}")
         self.shaper = shaper
         self.labeller: Labeller = _labeller(shaper, partial_length, sliding)
         self.signal_map = SignalMap({} if signal_map is None else signal_map)
@@ -198,7 +198,7 @@ class PartialSignalRecorder:
 
         Raises:
             SignalShapeError: the observations or a signal do not have ``num_envs`` rows.
-            ValueError: flags, rewards or payloads do not have ``num_envs`` entries, or
+            ShapingError: flags, rewards or payloads do not have ``num_envs`` entries, or
                 EnvReward gets no ``env_rewards``.
         """
         one = (1, self.num_envs)
@@ -235,7 +235,7 @@ class PartialSignalRecorder:
                 row); default: step indices.
 
         Raises:
-            SignalShapeError, ValueError: as for :meth:`add`, with ``(K, num_envs)`` shapes.
+            SignalShapeError, ShapingError: as for :meth:`add`, with ``(K, num_envs)`` shapes.
         """
         steps = int(np.shape(next_obs)[0]) if np.ndim(next_obs) else 0
         shape = (steps, self.num_envs)
@@ -286,7 +286,7 @@ class PartialSignalRecorder:
         shape = terminated.shape
         if getattr(self.shaper, "needs_env_rewards", False):
             if env_rewards is None:
-                raise ValueError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
+                raise ShapingError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
             rewards = self._per_step(env_rewards, "env_rewards", np.float64, shape)
         else:
             rewards = np.zeros(shape)
@@ -351,10 +351,11 @@ class PartialSignalRecorder:
             return array
         if array.size == int(np.prod(shape)) and array.ndim <= 1:
             return array.reshape(shape)
-        raise ValueError(
+        raise ShapingError(
             f"{name} needs one entry per sub-environment (num_envs={self.num_envs}) and step, "
             f"shape {shape}; received shape {np.shape(value)}"
         )
+
 
 def _object_array(values: Any, size: int) -> NDArray[np.object_]:
     """One object per sub-environment: a sequence of ``size`` items, or one item for all."""
@@ -363,7 +364,7 @@ def _object_array(values: Any, size: int) -> NDArray[np.object_]:
     out = np.empty(size, dtype=object)
     if isinstance(values, Sequence | np.ndarray) and not isinstance(values, str):
         if len(values) != size:
-            raise ValueError(
+            raise ShapingError(
                 f"payloads needs one entry per sub-environment (num_envs={size}), "
                 f"received {len(values)}"
             )
@@ -430,7 +431,7 @@ class _Sliding(_Slices):
 def _labeller(shaper: Shaper, partial_length: int | None, sliding: bool) -> Labeller:
     if isinstance(shaper, CausalShaper):
         if sliding:
-            raise ValueError(
+            raise ShapingError(
                 f"sliding=True is a BHNR option; {shaper!r} rewards each step on arrival"
             )
         return shaper
@@ -440,7 +441,7 @@ def _labeller(shaper: Shaper, partial_length: int | None, sliding: bool) -> Labe
             or not isinstance(partial_length, int | np.integer)
             or partial_length < 1
         ):
-            raise ValueError(
+            raise ShapingError(
                 "BHNR delivery needs partial_length, the paper's τ_p: a positive number of "
                 f"steps (its cart-pole uses 15), received {partial_length!r}"
             )

@@ -28,7 +28,7 @@ import math
 import numbers
 from typing import Literal
 
-from stlreward.errors import SemanticsError
+from stlreward.errors import SemanticsError, ShapingError
 from stlreward.semantics import Algebra
 
 __all__ = ["TerminalReward", "check_terminal_reward", "resolve_terminal_reward"]
@@ -41,14 +41,16 @@ def check_terminal_reward(option: object) -> TerminalReward:
     """Validate a ``terminal_reward`` option (numbers become floats).
 
     Raises:
-        ValueError: neither ``"worst"``, ``None`` nor a finite number.
+        ShapingError: neither ``"worst"``, ``None`` nor a finite number.
     """
     if option is None or option == "worst":
         return option
-    if isinstance(option, bool) or not isinstance(option, numbers.Real) or not math.isfinite(
-        option
+    if (
+        isinstance(option, bool)
+        or not isinstance(option, numbers.Real)
+        or not math.isfinite(option)
     ):
-        raise ValueError(
+        raise ShapingError(
             f"terminal_reward must be 'worst', a finite number or None, received {option!r}"
         )
     return float(option)

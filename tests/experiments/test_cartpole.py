@@ -52,12 +52,6 @@ def test_evaluation_metrics_match_a_direct_rollout() -> None:
         assert metrics["inside"][i] == inside.mean()
 
 
-def test_steps_to_solve_needs_consecutive_solving_evaluations() -> None:
-    rows = [{"step": s, "length": v} for s, v in [(1, 500), (2, 100), (3, 480), (4, 490), (5, 500)]]
-    assert cartpole._steps_to_solve(rows, EvaluationConfig(solved_consecutive=2)) == 3
-    assert cartpole._steps_to_solve(rows, EvaluationConfig(solved_consecutive=4)) is None
-
-
 def test_tiny_experiment_writes_runs_figure_and_report(tmp_path: Path) -> None:
     config = CartPoleConfig(
         arms=("vanilla", "bhnr"),

@@ -47,7 +47,10 @@ def test_round_trip_through_plain_values() -> None:
         ("seeds = 'ten'\n", "seeds must be int, received 'ten'"),
         ("learner = 3\n", "learner is a section"),
         ("arms = ['vanilla', 'magic']\n", "unknown arm 'magic'"),
-        ("[learner]\ntarget_update_unit = 'weeks'\n", r"target_update_unit must be one of \('episodes', 'steps'\), received 'weeks'"),
+        (
+            "[learner]\ntarget_update_unit = 'weeks'\n",
+            r"target_update_unit must be one of \('episodes', 'steps'\), received 'weeks'",
+        ),
         ("seeds = \n", "c.toml"),
     ],
 )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stlreward.errors import ShapingError
 from stlreward.shaping import (
     EnvReward,
     EpisodeRobustness,
@@ -18,8 +19,12 @@ def _run(shaper, xs, ends, env_rewards=None):
     recorder = PartialSignalRecorder(shaper, {"x": 0}, 1)
     out = []
     for t, x in enumerate(xs):
-        delivery = recorder.add(np.array([[x]]), [ends[t] == "term"], [ends[t] == "trunc"],
-                                env_rewards=None if env_rewards is None else [env_rewards[t]])
+        delivery = recorder.add(
+            np.array([[x]]),
+            [ends[t] == "term"],
+            [ends[t] == "trunc"],
+            env_rewards=None if env_rewards is None else [env_rewards[t]],
+        )
         assert [step.payload for step in delivery] == [t]  # on arrival, every step
         out.append(float(delivery.rewards[0]))
     return out
@@ -37,7 +42,7 @@ def test_env_reward_is_the_environment_reward():
 
 def test_episode_robustness_is_given_at_the_last_step():
     # classical G(x > 0) over an episode: its minimum
-    assert _run(EpisodeRobustness("G(x > 0)"), XS, ENDS) == [0, 0, 1.0, 0, -1.0, 0]
+    assert _run(EpisodeRobustness("G(x > 0)", "classical"), XS, ENDS) == [0, 0, 1.0, 0, -1.0, 0]
     # filtering F(x > 2): the share of the episode's steps with x > 2
     shaper = EpisodeRobustness("F(x > 2)", "filtering")
     assert _run(shaper, XS, ENDS) == pytest.approx([0, 0, 1 / 3, 0, 1 / 2, 0])
@@ -65,7 +70,7 @@ def test_infinite_robustness_becomes_the_nonfinite_reward():
 
 
 def test_bad_options_are_refused_with_the_value():
-    with pytest.raises(ValueError, match="window must be a positive number of steps, received 0"):
+    with pytest.raises(ShapingError, match="window must be a positive number of steps, received 0"):
         PastWindowRobustness("G(x > 0)", 0)
-    with pytest.raises(ValueError, match="nonfinite_reward must be finite, received inf"):
+    with pytest.raises(ShapingError, match="nonfinite_reward must be finite, received inf"):
         EpisodeRobustness("G(x > 0)", nonfinite_reward=float("inf"))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import stlreward as sr
-from stlreward.errors import MissingSignalError, SemanticsError
+from stlreward.errors import MissingSignalError, SemanticsError, ShapingError
 
 
 @pytest.mark.parametrize("semantics", ["classical", "filtering"])
@@ -27,7 +27,7 @@ def test_sliding_rewards_equal_one_window_per_step(semantics, length):
 
 def test_sliding_rewards_errors_name_the_problem():
     shaper = sr.BHNR("G(x > 0)")
-    with pytest.raises(ValueError, match="length must be a positive integer, received 0"):
+    with pytest.raises(ShapingError, match="length must be a positive integer, received 0"):
         shaper.sliding_rewards({"x": np.zeros(3)}, 0)
     with pytest.raises(MissingSignalError, match="signal 'x', which was not given"):
         shaper.sliding_rewards({"y": np.zeros(3)}, 2)
@@ -39,9 +39,9 @@ def test_terminal_reward_worst_is_bottom_of_filtering_and_refused_under_classica
     assert sr.BHNR("G(x > 0)", "classical", terminal_reward=None).resolve_terminal_reward() is None
     with pytest.raises(SemanticsError, match=r"terminal_reward='worst' needs rewards bounded"):
         sr.BHNR("G(x > 0)", "smooth").resolve_terminal_reward()
-    with pytest.raises(ValueError, match="'worst', a finite number or None, received 'best'"):
+    with pytest.raises(ShapingError, match="'worst', a finite number or None, received 'best'"):
         sr.BHNR("G(x > 0)", terminal_reward="best")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="received nan"):
+    with pytest.raises(ShapingError, match="received nan"):
         sr.BHNR("G(x > 0)", terminal_reward=float("nan"))
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import stlreward as sr
-from stlreward.errors import MissingSignalError, SemanticsError, SignalShapeError
+from stlreward.errors import MissingSignalError, SemanticsError, ShapingError, SignalShapeError
 from stlreward.shaping import (
     EnvReward,
     EpisodeRobustness,
@@ -205,13 +205,13 @@ def test_pending_counts_open_steps():
 
 def test_option_errors_name_the_problem():
     shaper = sr.BHNR("G(x < 1)")
-    with pytest.raises(ValueError, match=r"needs partial_length.*received None"):
+    with pytest.raises(ShapingError, match=r"needs partial_length.*received None"):
         PartialSignalRecorder(shaper, {"x": 0})
-    with pytest.raises(ValueError, match="received 0"):
+    with pytest.raises(ShapingError, match="received 0"):
         PartialSignalRecorder(shaper, {"x": 0}, partial_length=0)
-    with pytest.raises(ValueError, match="num_envs must be a positive integer, received 0"):
+    with pytest.raises(ShapingError, match="num_envs must be a positive integer, received 0"):
         PartialSignalRecorder(shaper, {"x": 0}, 0, partial_length=3)
-    with pytest.raises(ValueError, match="sliding=True is a BHNR option"):
+    with pytest.raises(ShapingError, match="sliding=True is a BHNR option"):
         PartialSignalRecorder(EnvReward(), None, sliding=True)
     with pytest.raises(TypeError, match="received str"):
         PartialSignalRecorder("G(x < 1)", {"x": 0}, partial_length=3)  # type: ignore[arg-type]
@@ -223,13 +223,15 @@ def test_option_errors_name_the_problem():
 
 def test_input_errors_name_the_problem():
     recorder = PartialSignalRecorder(sr.BHNR("G(x < 1)"), {"x": 0}, 2, partial_length=3)
-    with pytest.raises(ValueError, match=r"terminated needs one entry .*num_envs=2.*shape \(3,\)"):
+    with pytest.raises(
+        ShapingError, match=r"terminated needs one entry .*num_envs=2.*shape \(3,\)"
+    ):
         recorder.add(np.zeros((2, 1)), [False] * 3, [False, False])
     with pytest.raises(SignalShapeError, match=r"signal 'x' has shape \(3,\)"):
         recorder.add(np.zeros((3, 1)), [False, False], [False, False])
-    with pytest.raises(ValueError, match="payloads needs one entry .* received 3"):
+    with pytest.raises(ShapingError, match="payloads needs one entry .* received 3"):
         recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads=[1, 2, 3])
-    with pytest.raises(ValueError, match="EnvReward.* needs env_rewards"):
+    with pytest.raises(ShapingError, match="EnvReward.* needs env_rewards"):
         PartialSignalRecorder(EnvReward(), None, 2).add(np.zeros((2, 1)), [0, 0], [0, 0])
 
 

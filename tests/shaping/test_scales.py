@@ -46,7 +46,8 @@ def test_a_predicate_mixing_scales_is_refused():
         scale_predicates(sr.parse("G(x + theta < 1)"), {"x": 2.4, "theta": 0.21})
     # the same scale on both, or a signal without a scale, is fine
     assert scale_predicates(sr.parse("x - y < 1"), {"x": 2.0, "y": 2.0}) == sr.parse(
-        "(x - y) / 2 < 0.5")
+        "(x - y) / 2 < 0.5"
+    )
     assert scale_predicates(sr.parse("x - y < 1"), {"x": 2.0}) == sr.parse("(x - y) / 2 < 0.5")
 
 

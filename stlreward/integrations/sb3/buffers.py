@@ -35,6 +35,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
+from stlreward.errors import ShapingError
 from stlreward.shaping import PartialSignalRecorder, SignalMap, SignalSource
 from stlreward.shaping.recorder import Delivery, Shaper
 
@@ -62,7 +63,7 @@ class STLReplayBuffer(ReplayBuffer):
         sliding: the sliding variant of BHNR.
 
     Raises:
-        ValueError: the buffer (per env) holds fewer than ``partial_length`` steps, or a
+        ShapingError: the buffer (per env) holds fewer than ``partial_length`` steps, or a
             recorder option is invalid (see :class:`~stlreward.shaping.PartialSignalRecorder`).
 
     Note:
@@ -120,7 +121,7 @@ class STLReplayBuffer(ReplayBuffer):
             shaper, signal_map, n_envs, partial_length=partial_length, sliding=sliding
         )
         if self.buffer_size <= self.recorder.max_delay:
-            raise ValueError(
+            raise ShapingError(
                 f"the replay buffer holds {self.buffer_size} steps per env, fewer than a "
                 f"partial signal ({self.recorder.max_delay + 1}); raise buffer_size"
             )
@@ -201,7 +202,7 @@ class STLReplayBuffer(ReplayBuffer):
         """A uniform batch of complete transitions.
 
         Raises:
-            ValueError: no transition is complete yet (set ``learning_starts`` to at least
+            ShapingError: no transition is complete yet (set ``learning_starts`` to at least
                 ``partial_length``).
         """
         if len(self._waiting) >= self._batch or not self._any_complete:
@@ -257,7 +258,7 @@ class STLReplayBuffer(ReplayBuffer):
         # ... except early on, when they can be most of the buffer: draw among complete ones.
         flat = np.flatnonzero(self.complete[:upper])
         if flat.size == 0:
-            raise ValueError(
+            raise ShapingError(
                 f"no transition of the {upper * self.n_envs} stored has a complete partial "
                 f"signal yet; start learning later (learning_starts >= "
                 f"{self.recorder.max_delay + 1})"
@@ -390,9 +391,7 @@ class STLRolloutBuffer(RolloutBuffer):
 
     def _store(self, delivery: Delivery) -> None:
         if len(delivery):
-            self.shaped_rewards[delivery.payloads.astype(np.intp), delivery.envs] = (
-                delivery.rewards
-            )
+            self.shaped_rewards[delivery.payloads.astype(np.intp), delivery.envs] = delivery.rewards
 
 
 class STLRolloutCallback(BaseCallback):

@@ -13,6 +13,8 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
+from stlreward.errors import ShapingError
+
 __all__ = ["EpisodeLogger", "EpisodeTargetSync"]
 
 
@@ -38,7 +40,7 @@ class EpisodeTargetSync(BaseCallback):
     def __init__(self, every: int) -> None:
         super().__init__()
         if every < 1:
-            raise ValueError(f"every must be a positive number of episodes, received {every}")
+            raise ShapingError(f"every must be a positive number of episodes, received {every}")
         self.every = every
         self.episodes = 0
         self.syncs = 0

@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 
 import stlreward as sr
+from stlreward.errors import ShapingError
 from stlreward.integrations.sb3 import STLReplayBuffer, STLRolloutBuffer, STLRolloutCallback
 from stlreward.shaping import EnvReward, PastWindowRobustness
 from tests.shaping.utils import CARTPOLE_DT, CARTPOLE_SIGNALS, CARTPOLE_SPEC, segment_rewards
@@ -144,7 +145,8 @@ class _Log(BaseCallback):
             for env in np.flatnonzero(truncated):
                 with th.no_grad():
                     value = self.model.policy.predict_values(
-                        self.model.policy.obs_to_tensor(next_obs[env])[0])
+                        self.model.policy.obs_to_tensor(next_obs[env])[0]
+                    )
                 bootstrap[t, env] = self.model.gamma * value.item()
         self.rollouts.append({
             "log": self._steps, "bootstrap": bootstrap,
@@ -205,14 +207,14 @@ def test_rollout_callback_needs_the_stl_rollout_buffer():
 def test_replay_buffer_errors_name_the_problem():
     venv = _venv()
     spaces = (venv.observation_space, venv.action_space)
-    with pytest.raises(ValueError, match="holds 4 steps per env, fewer than a partial signal"):
+    with pytest.raises(ShapingError, match="holds 4 steps per env, fewer than a partial signal"):
         STLReplayBuffer(12, *spaces, n_envs=N_ENVS, shaper=_shaper(),
                         signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL)  # fmt: skip
     buffer = STLReplayBuffer(300, *spaces, n_envs=N_ENVS, shaper=_shaper(),
                              signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL)  # fmt: skip
     obs = venv.reset()
     buffer.add(obs, obs, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS), [{}] * N_ENVS)
-    with pytest.raises(ValueError, match=r"no transition of the 3 stored .*learning_starts >= 7"):
+    with pytest.raises(ShapingError, match=r"no transition of the 3 stored .*learning_starts >= 7"):
         buffer.sample(4)
 
 
