@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
+from stlreward.experiments import arms
 from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, write_rows
 from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
 from stlreward.experiments.report import Metric, write_report
@@ -35,7 +36,6 @@ from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_jso
 from stlreward.integrations.sb3 import DoubleDQN, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
 from stlreward.semantics import robustness
-from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
 
 __all__ = [
     "ARMS",
@@ -53,7 +53,7 @@ ENV_ID = "CartPole-v1"
 DT = 0.02  # CartPole-v1's integration step tau, in seconds
 SPEC = "G(F(abs(x_dot) < 0.01) & abs(theta) < 2 deg & abs(x) < 0.5)"
 SIGNALS = {"x": 0, "x_dot": 1, "theta": 2, "theta_dot": 3}
-ARMS = ("vanilla", "bhnr", "tltl", "past_window")
+ARMS = arms.ARMS
 
 
 @dataclass(frozen=True)
@@ -139,15 +139,8 @@ class CartPoleConfig:
 
 
 def run_specs(config: CartPoleConfig) -> list[RunSpec]:
-    """One run per arm and seed; each carries the whole config, so its folder reproduces it."""
-    params = to_mapping(config)
-    for key in ("arms", "seeds", "workers"):
-        params.pop(key)
-    return [
-        RunSpec("cartpole", arm, seed, params)
-        for arm in config.arms
-        for seed in range(config.seeds)
-    ]
+    """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`)."""
+    return arms.run_specs("cartpole", config)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -169,23 +162,6 @@ def make_env(seed: int) -> gym.Env[Any, Any]:
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return env
-
-
-def _shaper(arm: str, shaping: ShapingConfig) -> Any:
-    terminal = shaping.terminal_reward
-    if arm == "vanilla":
-        return EnvReward()
-    if arm == "bhnr":
-        return BHNR(shaping.spec, shaping.semantics, DT, terminal_reward=terminal)
-    if arm == "tltl":
-        return EpisodeRobustness(shaping.spec, shaping.semantics, DT)
-    return PastWindowRobustness(
-        shaping.spec,
-        window=shaping.past_window,
-        semantics=shaping.semantics,
-        dt=DT,
-        terminal_reward=terminal,
-    )
 
 
 def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
@@ -210,7 +186,7 @@ def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         policy_kwargs={"net_arch": list(learner.net_arch), "activation_fn": torch.nn.ReLU},
         replay_buffer_class=STLReplayBuffer,
         replay_buffer_kwargs={
-            "shaper": _shaper(spec.arm, config.shaping),
+            "shaper": arms.make_shaper(spec.arm, config.shaping, DT),
             "signal_map": SIGNALS,
             "partial_length": config.shaping.partial_length,
         },

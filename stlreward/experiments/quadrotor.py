@@ -45,6 +45,7 @@ from stable_baselines3.common.env_util import make_vec_env
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import DEFAULT_MAX_EPISODE_STEPS, DT
+from stlreward.experiments import arms
 from stlreward.experiments._sb3 import (
     PeriodicEvaluation,
     RolloutRewardLogger,
@@ -64,7 +65,6 @@ from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_jso
 from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
 from stlreward.semantics import robustness
-from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
 
 __all__ = [
     "ARMS",
@@ -85,7 +85,7 @@ ENV_ID = "stlreward/Quadrotor-v0"
 SPEC = "G(F[0,5](norm(pos - goal) <= 0.05) & norm(omega) <= 5 deg/s)"
 SIGNALS = {"pos": slice(0, 3), "goal": slice(12, 15), "omega": slice(9, 12)}
 """Spec (7)'s signals in the observation: position, goal, body rates (vector signals)."""
-ARMS = ("vanilla", "bhnr", "tltl", "past_window")
+ARMS = arms.ARMS
 GOAL_RADIUS = 0.05
 """Spec (7): within 5 cm of the goal ..."""
 GOAL_TIME = 5.0
@@ -206,35 +206,12 @@ class QuadrotorConfig:
 
 
 def run_specs(config: QuadrotorConfig) -> list[RunSpec]:
-    """One run per arm and seed; each carries the whole config, so its folder reproduces it."""
-    params = to_mapping(config)
-    for key in ("arms", "seeds", "workers"):
-        params.pop(key)
-    return [
-        RunSpec("quadrotor", arm, seed, params)
-        for arm in config.arms
-        for seed in range(config.seeds)
-    ]
+    """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`)."""
+    return arms.run_specs("quadrotor", config)
 
 
 # ----------------------------------------------------------------------------------------------
 # One run
-
-
-def _shaper(arm: str, shaping: ShapingConfig) -> Any:
-    if arm == "vanilla":
-        return EnvReward()
-    if arm == "bhnr":
-        return BHNR(shaping.spec, shaping.semantics, DT, terminal_reward=shaping.terminal_reward)
-    if arm == "tltl":
-        return EpisodeRobustness(shaping.spec, shaping.semantics, DT)
-    return PastWindowRobustness(
-        shaping.spec,
-        window=shaping.past_window,
-        semantics=shaping.semantics,
-        dt=DT,
-        terminal_reward=shaping.terminal_reward,
-    )
 
 
 def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
@@ -268,7 +245,7 @@ def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         policy_kwargs={"net_arch": list(learner.net_arch)},
         rollout_buffer_class=STLRolloutBuffer,
         rollout_buffer_kwargs={
-            "shaper": _shaper(spec.arm, config.shaping),
+            "shaper": arms.make_shaper(spec.arm, config.shaping, DT),
             "signal_map": SIGNALS,
             "partial_length": config.shaping.partial_length,
         },

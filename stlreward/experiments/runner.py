@@ -241,12 +241,85 @@ def _prepare(specs: Sequence[RunSpec], out: Path) -> tuple[list[dict[str, Any]],
     return finished, todo
 
 
+class Backend(abc.ABC):
+    """Where the runs of :func:`run_all` execute.
+
+    :func:`run_all` decides which runs to do and creates their empty folders; a backend runs
+    them and leaves each folder as a finished (``result.json``) or failed (``failed.json``) run,
+    writing that record last with :func:`save_record`.
+    """
+
+    def __str__(self) -> str:
+        return type(self).__name__
+
+    @abc.abstractmethod
+    def execute(
+        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+    ) -> Generator[tuple[RunSpec, Record], None, None]:
+        """Run every spec of ``todo`` in ``root/<run_id>``; yield each spec and record as it ends.
+
+        Closing the generator early (Ctrl-C in the driver) stops the runs still going; their
+        folders stay unfinished, to be cleared and redone by the next start.
+        """
+
+
+class LocalBackend(Backend):
+    """Runs on this machine: in this process, or in ``workers`` spawned worker processes.
+
+    Each worker process has one torch thread and exits if the driver dies, so that no orphan
+    writes into the folder of a resumed experiment.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = workers
+
+    def __str__(self) -> str:
+        return f"{self.workers} worker(s)"
+
+    def execute(
+        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+    ) -> Generator[tuple[RunSpec, Record], None, None]:
+        """Run the specs here (one worker) or in a pool of worker processes."""
+        if self.workers <= 1:
+            for spec in todo:
+                log.started(spec)
+                yield spec, _execute(function, spec, str(root / spec.run_id))
+            return
+        if callable(function) and not isinstance(function, str):
+            function = f"{function.__module__}:{function.__qualname__}"  # workers import it
+        context = multiprocessing.get_context("spawn")  # no forked torch/BLAS state in workers
+        pool = futures.ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=context,
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
+            pending = {
+                pool.submit(_execute, function, spec, str(root / spec.run_id)): spec
+                for spec in todo
+            }
+            while pending:
+                done, _ = futures.wait(pending, timeout=30.0, return_when=futures.FIRST_COMPLETED)
+                for future in done:
+                    yield pending.pop(future), future.result()
+                if not done:
+                    log.status(root, pending.values())
+        except BaseException:  # Ctrl-C, or the caller stopped early: leave no worker running
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+
+
 def run_all(
     specs: Iterable[RunSpec],
     function: str | RunFunction,
     out: str | Path,
     *,
     workers: int = 1,
+    backend: Backend | None = None,
     quiet: bool = False,
     stream: TextIO | None = None,
 ) -> list[dict[str, Any]]:
@@ -258,7 +331,9 @@ def run_all(
             a callable (used as is with ``workers=1``). It gets ``(spec, context)`` and returns
             the run's result metrics as JSON values.
         out: the experiment's folder; each run gets ``out/<run_id>/``.
-        workers: parallel processes (each with one torch thread); 1 runs in this process.
+        workers: parallel processes (each with one torch thread) of the default backend,
+            ``LocalBackend(workers)``; 1 runs in this process.
+        backend: where the runs execute, if not on this machine (e.g. ``RayBackend``).
         quiet: print nothing.
         stream: where progress goes (default standard error).
 
@@ -268,65 +343,47 @@ def run_all(
 
     Raises:
         ExperimentError: the folder holds finished runs made with other settings.
-        KeyboardInterrupt: on Ctrl-C, after stopping the workers; finished runs are kept.
+        KeyboardInterrupt: on Ctrl-C, after stopping the runs; finished runs are kept.
     """
     specs = list(specs)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     finished, todo = _prepare(specs, root)
-    log = _Log(len(specs), len(finished), quiet, stream or sys.stderr)
+    log = RunLog(len(specs), len(finished), quiet, stream or sys.stderr)
     if not todo:
         log.line(f"all {len(specs)} runs already finished in {root}")
         return finished
-    log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({workers} worker(s))")
-    if workers <= 1:
-        for spec in todo:
-            log.started(spec)
-            record = _execute(function, spec, str(root / spec.run_id))
-            finished += log.finished(spec, record)
-        return finished
-    if callable(function) and not isinstance(function, str):
-        name = f"{function.__module__}:{function.__qualname__}"
-        function = name  # workers import it by name
-    context = multiprocessing.get_context("spawn")  # no forked torch/BLAS state in workers
-    pool = futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
-    )
+    backend = backend if backend is not None else LocalBackend(workers)
+    log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({backend})")
+    runs = backend.execute(function, todo, root, log)
     try:
-        pending = {
-            pool.submit(_execute, function, spec, str(root / spec.run_id)): spec for spec in todo
-        }
-        while pending:
-            done, _ = futures.wait(pending, timeout=30.0, return_when=futures.FIRST_COMPLETED)
-            for future in done:
-                spec = pending.pop(future)
-                finished += log.finished(spec, future.result())
-            if not done:
-                log.status(root, pending.values())
+        for spec, record in runs:
+            finished += log.finished(spec, record)
     except KeyboardInterrupt:
-        log.line("interrupted: stopping workers; finished runs are kept, run again to resume")
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        log.line("interrupted: runs stopped; finished runs are kept, run again to resume")
         raise
-    pool.shutdown()
+    finally:
+        runs.close()
     return finished
 
 
-class _Log:
+class RunLog:
     """Progress lines: one per started/finished run, and a status line while waiting."""
 
     def __init__(self, total: int, finished: int, quiet: bool, stream: TextIO) -> None:
         self.total, self.count, self.quiet, self.stream = total, finished, quiet, stream
 
     def line(self, text: str) -> None:
+        """Print one line (unless quiet)."""
         if not self.quiet:
             print(text, file=self.stream, flush=True)
 
     def started(self, spec: RunSpec) -> None:
+        """A run starts."""
         self.line(f"  start {spec.run_id}")
 
     def finished(self, spec: RunSpec, record: Mapping[str, Any]) -> list[dict[str, Any]]:
+        """A run ended: report it; return ``[record]`` if it finished, ``[]`` if it failed."""
         if "error" in record:
             self.line(f"  FAILED {spec.run_id}: {record['error']} (see its {FAILED_FILE})")
             return []
@@ -335,6 +392,7 @@ class _Log:
         return [dict(record)]
 
     def status(self, root: Path, running: Iterable[RunSpec]) -> None:
+        """How far the running runs are, from the status files in their folders."""
         parts = []
         for spec in running:
             try:

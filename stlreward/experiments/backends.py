@@ -1,0 +1,188 @@
+"""Run an experiment's runs on Ray: one Ray task per run, locally or on an existing cluster.
+
+Needs the ``ray`` extra: ``pip install 'stlreward[ray]'``.
+
+Results come back through Ray, not through a shared disk: a task runs its run in a temporary
+folder on whichever node Ray picked, then returns the record and every file the run wrote
+(``episodes.csv``, ``eval.csv``, ``tb/``, …). The driver writes those files into the run's folder
+and its ``result.json`` (or ``failed.json``) last and atomically, exactly as the local backend
+leaves them. Only the driver ever writes into the experiment's folder, so a task still running
+somewhere after its driver died cannot touch a resumed experiment.
+
+Failures:
+
+* a run function that raises gives a failed run (``failed.json`` with its traceback), as with
+  the local backend; Ray does not retry it (it would raise again), the next start does;
+* a task whose worker process or node dies (out of memory, a lost node) is retried by Ray up
+  to ``max_retries`` times, then recorded as a failed run, and the others go on;
+* Ctrl-C cancels the tasks still pending or running; their folders stay unfinished.
+
+Example:
+    >>> from stlreward.experiments.backends import RayBackend
+    >>> from stlreward.experiments.runner import run_all
+    >>> backend = RayBackend(address="auto", num_cpus=1)  # doctest: +SKIP
+    >>> run_all(specs, "stlreward.experiments.cartpole:train", "runs/x", backend=backend)
+    ... # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Generator, Mapping, Sequence
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from stlreward.errors import DependencyNotInstalled
+from stlreward.experiments.runner import (
+    Backend,
+    ExperimentError,
+    Record,
+    RunFunction,
+    RunLog,
+    RunSpec,
+    attempt_run,
+    failure_record,
+    limit_threads,
+    save_record,
+)
+
+__all__ = ["RayBackend"]
+
+
+def _import_ray() -> ModuleType:
+    try:
+        import ray
+    except ImportError as error:
+        raise DependencyNotInstalled(
+            "the Ray backend needs Ray: pip install 'stlreward[ray]'"
+        ) from error
+    return ray
+
+
+def _run_task(
+    function: str | RunFunction, spec: RunSpec, threads: int
+) -> tuple[Record, dict[str, bytes]]:
+    """The body of a run's Ray task: the record, and the files of the run's folder by path."""
+    limit_threads(threads)
+    with tempfile.TemporaryDirectory(prefix=f"stlreward-{spec.run_id}-") as directory:
+        run_dir = Path(directory)
+        record = attempt_run(function, spec, run_dir)
+        files = {
+            path.relative_to(run_dir).as_posix(): path.read_bytes()
+            for path in sorted(run_dir.rglob("*"))
+            if path.is_file()
+        }
+    return record, files
+
+
+def _write_files(run_dir: Path, files: Mapping[str, bytes]) -> None:
+    for name, data in files.items():
+        path = run_dir / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+
+
+class RayBackend(Backend):
+    """Runs as Ray tasks, each reserving ``num_cpus`` CPUs.
+
+    Args:
+        address: the cluster to use, as ``ray.init`` takes it: ``"auto"`` (the cluster this
+            machine is a node of), ``"ray://host:10001"`` (Ray Client), ``"host:6379"``. None
+            starts a local Ray instance for the duration of the runs, unless this process is
+            already connected to Ray (``ray.init`` called before), which is then used.
+        num_cpus: CPUs each run reserves (Ray schedules no more runs on a node than its CPUs
+            allow); the run's torch gets as many threads (at least 1).
+        max_retries: times Ray restarts a run whose worker process or node died before it is
+            recorded as failed.
+
+    Raises:
+        DependencyNotInstalled: Ray is not installed.
+    """
+
+    def __init__(
+        self, address: str | None = None, num_cpus: float = 1.0, max_retries: int = 3
+    ) -> None:
+        self._ray = _import_ray()
+        if num_cpus <= 0 or max_retries < 0:
+            raise ExperimentError(
+                f"num_cpus must be positive and max_retries not negative, received {num_cpus}, "
+                f"{max_retries}"
+            )
+        self.address, self.num_cpus, self.max_retries = address, num_cpus, max_retries
+
+    def __str__(self) -> str:
+        where = self.address or "a local instance"
+        return f"Ray at {where}, {self.num_cpus:g} CPU(s) per run"
+
+    def execute(
+        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+    ) -> Generator[tuple[RunSpec, Record], None, None]:
+        """Submit one task per spec, then write each run's folder as its task returns."""
+        ray = self._ray
+        started = self._connect()
+        pending: dict[Any, RunSpec] = {}
+        try:
+            self._check_capacity(log)
+            task = ray.remote(_run_task).options(
+                num_cpus=self.num_cpus,
+                max_retries=self.max_retries,
+                retry_exceptions=False,  # the run function's own errors are failed runs
+                name="stlreward-run",
+            )
+            threads = max(1, int(self.num_cpus))
+            pending = {task.remote(function, spec, threads): spec for spec in todo}
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=30.0)
+                for ref in ready:
+                    spec = pending.pop(ref)
+                    yield spec, self._collect(ref, spec, root / spec.run_id)
+        except BaseException:  # Ctrl-C, or the caller stopped early: stop the rest
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
+        finally:
+            if started:
+                ray.shutdown()
+
+    def _connect(self) -> bool:
+        """Connect to Ray unless connected; True if this call connected (and must disconnect)."""
+        ray = self._ray
+        if ray.is_initialized():
+            return False
+        try:
+            if self.address is None:
+                # A private instance for these runs only: no dashboard to start or leave behind.
+                ray.init(include_dashboard=False)
+            else:
+                ray.init(address=self.address)
+        except ConnectionError as error:
+            raise ExperimentError(f"cannot reach Ray at {self.address}: {error}") from error
+        return True
+
+    def _check_capacity(self, log: RunLog) -> None:
+        cpus = self._ray.cluster_resources().get("CPU", 0.0)
+        if cpus < self.num_cpus:
+            # Not an error: an autoscaling cluster may add nodes once the tasks wait for them.
+            log.line(
+                f"  warning: each run asks for {self.num_cpus:g} CPU(s) and the Ray cluster "
+                f"has {cpus:g} now; runs wait until a node with enough CPUs joins"
+            )
+
+    def _collect(self, ref: Any, spec: RunSpec, run_dir: Path) -> Record:
+        """Write a returned run into its folder (its record last); return the record."""
+        try:
+            record, files = self._ray.get(ref)
+        except self._ray.exceptions.RayError as error:  # its worker or node died, retries spent
+            record, files = (
+                failure_record(
+                    spec,
+                    f"the run's Ray task failed after {self.max_retries} retries: "
+                    f"{type(error).__name__}: {error}",
+                    "",
+                ),
+                {},
+            )
+        _write_files(run_dir, files)
+        save_record(run_dir, record)
+        return record
