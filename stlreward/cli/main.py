@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from stlreward.cli.sweep import add_sweep_commands
 from stlreward.errors import STLError
 from stlreward.semantics import Algebra, Smooth, robustness
 from stlreward.semantics.algebra import resolve_semantics
@@ -159,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--out", default="demo_output", help="folder for the figures")
     demo.set_defaults(handler=_demo_command)
+    add_sweep_commands(commands)
     return parser
 
 

@@ -18,15 +18,17 @@ Failures:
 * Ctrl-C cancels the tasks still pending or running; their folders stay unfinished.
 
 Example:
+    >>> from stlreward.experiments import cartpole
     >>> from stlreward.experiments.backends import RayBackend
     >>> from stlreward.experiments.runner import run_all
+    >>> specs = cartpole.run_specs(cartpole.CartPoleConfig(seeds=3))
     >>> backend = RayBackend(address="auto", num_cpus=1)  # doctest: +SKIP
-    >>> run_all(specs, "stlreward.experiments.cartpole:train", "runs/x", backend=backend)
-    ... # doctest: +SKIP
+    >>> run_all(specs, cartpole.train, "runs/cartpole", backend=backend)  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 from collections.abc import Generator, Mapping, Sequence
 from pathlib import Path
@@ -151,7 +153,7 @@ class RayBackend(Backend):
         if ray.is_initialized():
             return False
         try:
-            if self.address is None:
+            if self.address is None and "RAY_ADDRESS" not in os.environ:
                 # A private instance for these runs only: no dashboard to start or leave behind.
                 ray.init(include_dashboard=False)
             else:
@@ -171,18 +173,16 @@ class RayBackend(Backend):
 
     def _collect(self, ref: Any, spec: RunSpec, run_dir: Path) -> Record:
         """Write a returned run into its folder (its record last); return the record."""
+        record: Record
+        files: dict[str, bytes]
         try:
             record, files = self._ray.get(ref)
         except self._ray.exceptions.RayError as error:  # its worker or node died, retries spent
-            record, files = (
-                failure_record(
-                    spec,
-                    f"the run's Ray task failed after {self.max_retries} retries: "
-                    f"{type(error).__name__}: {error}",
-                    "",
-                ),
-                {},
+            message = f"{type(error).__name__}: {error}"
+            record = failure_record(
+                spec, f"its Ray task failed after {self.max_retries} retries: {message}", ""
             )
+            files = {}
         _write_files(run_dir, files)
         save_record(run_dir, record)
         return record
