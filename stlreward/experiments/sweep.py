@@ -58,7 +58,6 @@ from stlreward.experiments.report import (
     EPISODE_LENGTH,
     Metric,
     TrainingCurve,
-    load_runs,
     plot_learning,
     results_table,
 )
@@ -68,6 +67,7 @@ from stlreward.experiments.runner import (
     LocalBackend,
     Record,
     RunSpec,
+    load_record,
     run_all,
     write_json_atomic,
 )
@@ -230,12 +230,13 @@ class Sweep:
         ]
 
     def to_json(self) -> dict[str, Any]:
-        """The sweep as JSON values: its settings, resolved base config, grid and run count."""
+        """The sweep as JSON values (``sweep.json``): settings, resolved base config and grid."""
         return {
             **to_mapping(self.settings),
             "base": to_mapping(self.base),
-            "grid": {key: list(values) for key, values in self.grid.items()},
-            "runs": len(self.run_specs()),
+            # pairs, not a mapping: JSON files here are written with sorted keys, and the
+            # grid's order is the order of the run ids' words and of the summary's cells
+            "grid": [{"setting": key, "values": list(values)} for key, values in self.grid.items()],
         }
 
     def backend(
@@ -493,37 +494,47 @@ Runs = list[tuple[Path, dict[str, Any]]]
 @dataclasses.dataclass(frozen=True)
 class _CellRuns:
     tag: str
-    values: dict[str, Any]
+    values: Mapping[str, Any]
     arms: dict[str, Runs]
 
 
-def _finished_cells(root: Path, case: CaseStudy, grid: Mapping[str, list[Any]]) -> list[_CellRuns]:
-    """The finished runs under ``root`` by cell (in grid order), then by arm (in case order)."""
-    cells: dict[str, _CellRuns] = {}
-    for arm, runs in load_runs(root, case.order).items():
-        for run in runs:
-            spec = run[1]["spec"]
-            if spec["tag"] not in cells:
-                values = {key: _lookup(spec["params"], key) for key in grid}
-                cells[spec["tag"]] = _CellRuns(spec["tag"], values, {})
-            cells[spec["tag"]].arms.setdefault(arm, []).append(run)
+def _saved_sweep(root: Path) -> Sweep:
+    """The sweep that last ran into ``root``, rebuilt from its ``sweep.json``."""
+    path = root / SWEEP_FILE
+    try:
+        info = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ExperimentError(f"{root} is not a sweep folder: it has no {SWEEP_FILE}") from None
+    grid = {item["setting"]: item["values"] for item in info.pop("grid")}
+    base = info.pop("base")
+    for key in grid:  # the resolved base holds every setting, the swept ones too
+        *sections, name = key.split(".")
+        table = base
+        for section in sections:
+            table = table[section]
+        del table[name]
+    return sweep_from_mapping({**info, "base": base, "grid": grid}, where=str(path))
 
-    def rank(cell: _CellRuns) -> tuple[int, ...]:
-        values = (cell.values[key] for key in grid)
-        return tuple(
-            options.index(v) if v in options else len(options)
-            for options, v in zip(grid.values(), values, strict=True)
-        )
 
-    return sorted(cells.values(), key=rank)
+def _finished_cells(root: Path, sweep: Sweep) -> list[_CellRuns]:
+    """The sweep's finished runs by cell (in grid order), then by arm, sorted by seed."""
+    specs = sweep.run_specs()
+    cells = {cell.tag: _CellRuns(cell.tag, cell.values, {}) for cell in sweep.cells}
+    for spec in specs:
+        record = load_record(root / spec.run_id)
+        if record is not None:
+            cells[spec.tag].arms.setdefault(spec.arm, []).append((root / spec.run_id, record))
+    return [cell for cell in cells.values() if cell.arms]
 
 
 def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
     """Write ``summary.md`` of the finished runs of a sweep folder, with its figures.
 
-    For each cell: the case study's results table (mean [95 % CI] over seeds) and learning
-    curves (``learning-<tag>.png``). For each swept setting with two values or more among the
-    finished runs: ``sensitivity-<name>.png``, each metric against the setting's values.
+    The runs are those of the sweep as ``sweep.json`` last defined it (folders of other runs
+    are left out), as far as they have finished. For each cell: the case study's results table
+    (mean [95 % CI] over seeds) and learning curves (``learning-<tag>.png``). For each swept
+    setting with two values or more among the finished runs: ``sensitivity-<name>.png``, each
+    metric against the setting's values.
 
     Args:
         root: the sweep's folder (with ``sweep.json``, as :func:`run_sweep` writes it).
@@ -538,18 +549,15 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
         FileNotFoundError: no run has finished yet.
     """
     root = Path(root)
-    try:
-        info = json.loads((root / SWEEP_FILE).read_text())
-    except FileNotFoundError:
-        raise ExperimentError(f"{root} is not a sweep folder: it has no {SWEEP_FILE}") from None
-    case = case_study(info["experiment"])
+    sweep = _saved_sweep(root)
+    case = sweep.case
     by_key = {metric.key: metric for metric in case.metrics}
     unknown = [key for key in metrics or () if key not in by_key]
     if unknown:
         raise ExperimentError(f"unknown metric {unknown[0]!r}; known: {', '.join(by_key)}")
     chosen = [by_key[key] for key in metrics] if metrics else list(case.metrics)
-    grid: dict[str, list[Any]] = info["grid"]
-    cells = _finished_cells(root, case, grid)
+    grid = sweep.grid
+    cells = _finished_cells(root, sweep)
     if not cells:
         raise FileNotFoundError(f"no finished runs under {root}")
     names = _names(list(grid))
@@ -558,11 +566,11 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
         f"`{key}` = {', '.join(_shown(v) for v in values)}" for key, values in grid.items()
     )
     lines = [
-        f"# Sweep: {info['experiment']}",
+        f"# Sweep: {case.name}",
         "",
         f"Settings: `{root / SWEEP_FILE}`. Grid: {described or 'none (one cell)'}. "
-        f"Finished runs: {finished} of {info['runs']} (failed and unfinished runs are left "
-        "out; run the sweep again to finish them). Each table entry: mean [95 % CI] over "
+        f"Finished runs: {finished} of {len(sweep.run_specs())} (failed and unfinished runs "
+        "are left out; run the sweep again to finish them). Each table entry: mean [95 % CI] over "
         "seeds, with (k/n) where only k of the n runs have the metric (steps to solve: the "
         "runs that solved).",
     ]
@@ -586,7 +594,7 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
         steps = max(
             run[1]["spec"]["params"]["steps"] for runs in cell.arms.values() for run in runs
         )
-        title = f"{info['experiment']}: {cell.tag or 'base settings'}"
+        title = f"{case.name}: {cell.tag or 'base settings'}"
         figure = plot_learning(
             root / f"learning-{cell.tag or 'base'}.png",
             cell.arms,
@@ -620,12 +628,14 @@ def _plot_sensitivity(
     One line per arm and combination of the other swept settings' values (``keys`` are all
     of them); each point is the mean over seeds with its 95 % confidence interval as error bar.
     Numbers go on a numeric axis (logarithmic when they are positive and span a factor of 10
-    or more), other values on evenly spaced ticks in grid order.
+    or more), other values on evenly spaced ticks in grid order. A point where only k of the
+    n runs have the metric (steps to solve) is marked k/n.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.transforms import ScaledTranslation
 
     names = _names(list(keys))
     xs = list({_label(cell.values[key]): cell.values[key] for cell in cells}.values())
@@ -638,12 +648,17 @@ def _plot_sensitivity(
             series.setdefault((arm, rest), []).append((cell.values[key], runs))
     others = dict.fromkeys(rest for _, rest in series)
     styles = {rest: ("-", "--", ":", "-.")[index % 4] for index, rest in enumerate(others)}
+    arms = dict.fromkeys(arm for arm, _ in series)
+    colours = {arm: ARM_COLOURS.get(arm, f"C{index}") for index, arm in enumerate(arms)}
 
     columns = min(3, len(metrics))
     rows = math.ceil(len(metrics) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(5.0 * columns, 3.8 * rows), squeeze=False)
     for axis, metric in zip(axes.flat, metrics, strict=False):
-        for (arm, rest), points in series.items():
+        for index, ((arm, rest), points) in enumerate(series.items()):
+            # Series side by side (in inches, so on a log axis too): error bars stay visible.
+            shift = (index - (len(series) - 1) / 2) * 0.05
+            transform = axis.transData + ScaledTranslation(shift, 0.0, fig.dpi_scale_trans)
             at, mean, low, high = [], [], [], []
             for value, runs in points:
                 present = [
@@ -657,17 +672,29 @@ def _plot_sensitivity(
                 # one seed (or one value present) has no interval: no error bar
                 low.append(0.0 if math.isnan(lo) else m - lo)
                 high.append(0.0 if math.isnan(hi) else hi - m)
-            axis.errorbar(
+                if present and len(present) < len(runs):  # e.g. steps to solve: runs that solved
+                    axis.annotate(
+                        f"{len(present)}/{len(runs)}",
+                        (at[-1], m),
+                        xycoords=transform,
+                        xytext=(3, 3),
+                        textcoords="offset points",
+                        fontsize="x-small",
+                        color=colours[arm],
+                    )
+            bars = axis.errorbar(
                 at,
                 mean,
                 yerr=[low, high],
-                color=ARM_COLOURS.get(arm),
+                color=colours[arm],
                 linestyle=styles[rest],
                 marker="o",
                 markersize=4,
                 capsize=3,
                 label=arm + (f", {rest}" if rest else ""),
             )
+            for artist in bars.get_children():  # shifted after drawing: autoscaling saw the data
+                artist.set_transform(transform)
         if numeric and min(xs) > 0 and max(xs) >= 10 * min(xs):
             axis.set_xscale("log")
         axis.set_xticks([position[_label(x)] for x in xs], [_label(x) for x in xs])

@@ -27,7 +27,6 @@ from stlreward.experiments.runner import (
     FAILED_FILE,
     RESULT_FILE,
     ExperimentError,
-    LocalBackend,
     RunContext,
     RunSpec,
 )
@@ -243,7 +242,9 @@ def test_a_sweep_runs_every_cell_and_resumes_only_what_is_missing(tmp_path: Path
     assert all(p.stat().st_mtime_ns == stamp for p, stamp in stamps.items())  # not redone
     result = json.loads((tmp_path / "shaped__rate=3.0__seed1" / RESULT_FILE).read_text())
     assert result["result"]["score"] == 2 * 3.0 * 1.0 * 2 + 1
-    assert json.loads((tmp_path / SWEEP_FILE).read_text())["grid"] == {"rate": [1.0, 2.0, 3.0]}
+    saved = json.loads((tmp_path / SWEEP_FILE).read_text())
+    assert saved["grid"] == [{"setting": "rate", "values": [1.0, 2.0, 3.0]}]
+    assert saved["base"]["seeds"] == 2
 
 
 def test_other_base_settings_in_the_same_folder_are_refused(tmp_path: Path) -> None:
@@ -287,7 +288,7 @@ def test_a_killed_sweep_resumes_without_losing_or_duplicating_runs(tmp_path: Pat
     before = finished(tmp_path)
     assert 2 <= len(before) < 8
     sweep = sweep_from_mapping(data)
-    records = run_sweep(sweep, tmp_path, backend=LocalBackend(2), quiet=True)
+    records = run_sweep(sweep, tmp_path, quiet=True)
     ids = [spec.run_id for spec in sweep.run_specs()]
     assert sorted(RunSpec(**r["spec"]).run_id for r in records) == sorted(ids)
     assert finished(tmp_path) == sorted(ids)
@@ -324,6 +325,17 @@ def test_summary_covers_the_runs_finished_so_far(tmp_path: Path) -> None:
     text = summarize(tmp_path, metrics=["score"]).read_text()
     assert "Finished runs: 6 of 8" in text
     assert "| plain | 1 | 4.0 |" in text.split("### rate=2.0\n")[1]
+
+
+def test_summary_covers_the_sweep_as_last_defined(tmp_path: Path) -> None:
+    """Runs of an earlier grid stay in the folder but are not cells of the current sweep."""
+    run_sweep(sweep_from_mapping(tiny({"rate": [1, 2]}, seeds=1)), tmp_path, quiet=True)
+    wider = sweep_from_mapping(tiny({"rate": [1, 2], "learner.width": [2, 3]}, seeds=1))
+    run_sweep(wider, tmp_path, quiet=True)
+    text = summarize(tmp_path).read_text()
+    assert "Finished runs: 8 of 8" in text
+    assert "### rate=1.0\n" not in text
+    assert text.count("\n### ") == 4
 
 
 def test_summary_errors_name_the_problem(tmp_path: Path) -> None:
