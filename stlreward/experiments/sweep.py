@@ -94,8 +94,9 @@ CASE_STUDIES = {
 }
 """Case studies by name: ``module:ConfigClass``, the module holding ``run_specs``, ``train``..."""
 AXES = ("arms", "seeds", "workers")
-"""Settings of a case study's config that are not settings of a run: arms and seeds are every
-cell's own axes, workers how many run at once. A grid cannot sweep them."""
+"""Settings of a case study's config that are not settings of a run (``arms.run_specs`` leaves
+them out of a run's params): arms and seeds are every cell's own axes, workers how many run at
+once. A grid cannot sweep them."""
 _PLAIN = re.compile(r"[A-Za-z0-9.+_-]{1,32}")
 
 

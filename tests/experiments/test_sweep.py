@@ -21,7 +21,8 @@ from typing import Any
 import pytest
 
 from stlreward.cli.main import main
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments import arms
+from stlreward.experiments.config import ConfigError, from_mapping
 from stlreward.experiments.report import Metric
 from stlreward.experiments.runner import (
     FAILED_FILE,
@@ -81,12 +82,7 @@ PANELS = (("score", "evaluation score"),)
 
 
 def run_specs(config: TinyConfig) -> list[RunSpec]:
-    params = to_mapping(config)
-    for key in ("arms", "seeds", "workers"):
-        params.pop(key)
-    return [
-        RunSpec("tiny", arm, seed, params) for arm in config.arms for seed in range(config.seeds)
-    ]
+    return arms.run_specs("tiny", config)
 
 
 def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
