@@ -2,6 +2,9 @@
 
 Subcommands:
     robustness SPEC TRACE.csv   robustness of SPEC at every step of a CSV trace (CSV out)
+    experiment CASE             a case study of the paper: every arm × seed, then its report
+    sweep CONFIG                a grid of settings × arms × seeds, locally or on Ray
+    summary SWEEP_DIR           tables and figures of a sweep's finished runs
     demo                        the paper's Example 1 and the cart-pole spec on real traces
 """
 

@@ -19,9 +19,11 @@ from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobu
 from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.termination import TerminalReward
 
-__all__ = ["ARMS", "ShapingSettings", "make_shaper", "run_specs"]
+__all__ = ["ARMS", "RUN_AXES", "ShapingSettings", "make_shaper", "run_specs"]
 
 ARMS = ("vanilla", "bhnr", "tltl", "past_window")
+RUN_AXES = ("arms", "seeds", "workers")
+"""Config fields that choose runs rather than set one: left out of each run's params."""
 
 
 class ShapingSettings(Protocol):
@@ -66,7 +68,7 @@ def run_specs(experiment: str, config: Any) -> list[RunSpec]:
     ``seeds``, ``workers``), so its folder reproduces it.
     """
     params = to_mapping(config)
-    for key in ("arms", "seeds", "workers"):
+    for key in RUN_AXES:
         params.pop(key)
     return [
         RunSpec(experiment, arm, seed, params)

@@ -52,6 +52,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
+from stlreward.experiments.arms import RUN_AXES
 from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
 from stlreward.experiments.report import (
     ARM_COLOURS,
@@ -93,10 +94,9 @@ CASE_STUDIES = {
     "quadrotor": "stlreward.experiments.quadrotor:QuadrotorConfig",
 }
 """Case studies by name: ``module:ConfigClass``, the module holding ``run_specs``, ``train``..."""
-AXES = ("arms", "seeds", "workers")
-"""Settings of a case study's config that are not settings of a run (``arms.run_specs`` leaves
-them out of a run's params): arms and seeds are every cell's own axes, workers how many run at
-once. A grid cannot sweep them."""
+# A grid cannot sweep the fields that choose runs (arms and seeds are every cell's own axes,
+# workers how many run at once).
+AXES = RUN_AXES
 _PLAIN = re.compile(r"[A-Za-z0-9.+_-]{1,32}")
 
 
