@@ -30,7 +30,12 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from stlreward.experiments import arms
 from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, write_rows
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.config import (
+    ConfigError,
+    EvaluationSchedule,
+    from_mapping,
+    to_mapping,
+)
 from stlreward.experiments.report import Metric, write_report
 from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
 from stlreward.integrations.sb3 import DoubleDQN, STLReplayBuffer
@@ -100,19 +105,11 @@ class ShapingConfig:
 
 
 @dataclass(frozen=True)
-class EvaluationConfig:
+class EvaluationConfig(EvaluationSchedule):
     """Deterministic evaluation on fixed, held-out episodes."""
 
-    episodes: int = 20
-    """episodes per evaluation (fixed seeds, the same for every arm and run)"""
-    every: int = 5000
-    """env steps between evaluations during training (0: only at the end)"""
-    seed: int = 1_000_000
-    """first evaluation episode's seed; training seeds are small, so these are held out"""
     solved_length: float = 475.0
     """an evaluation with at least this mean episode length counts as solving"""
-    solved_consecutive: int = 2
-    """steps-to-solve: the first of this many consecutive solving evaluations"""
 
 
 @dataclass(frozen=True)

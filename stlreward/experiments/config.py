@@ -18,18 +18,34 @@ import tomllib
 import types
 import typing
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 from stlreward.errors import STLError
 
-__all__ = ["ConfigError", "from_mapping", "load_config", "to_mapping"]
+__all__ = ["ConfigError", "EvaluationSchedule", "from_mapping", "load_config", "to_mapping"]
 
 T = TypeVar("T")
 
 
 class ConfigError(STLError, ValueError):
     """A config file or override does not fit the experiment's settings."""
+
+
+@dataclass(frozen=True)
+class EvaluationSchedule:
+    """When and on what a case study evaluates its policies; each adds its "solved" criterion."""
+
+    episodes: int = 20
+    """episodes per evaluation (fixed seeds: the same for every arm and run)"""
+    every: int = 5000
+    """env steps between evaluations during training (0: only at the end)"""
+    seed: int = 1_000_000
+    """first evaluation episode's seed; training seeds are small, so these are held out"""
+    solved_consecutive: int = 2
+    """steps-to-solve: the first of this many consecutive solving evaluations (one good
+    evaluation can be luck)"""
 
 
 def load_config(cls: type[T], path: str | Path | None = None) -> T:

@@ -53,7 +53,12 @@ from stlreward.experiments._sb3 import (
     summary,
     write_rows,
 )
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.config import (
+    ConfigError,
+    EvaluationSchedule,
+    from_mapping,
+    to_mapping,
+)
 from stlreward.experiments.report import (
     Metric,
     TrainingCurve,
@@ -150,21 +155,15 @@ class EnvConfig:
 
 
 @dataclass(frozen=True)
-class EvaluationConfig:
-    """Deterministic evaluation on fixed, held-out goals."""
+class EvaluationConfig(EvaluationSchedule):
+    """Deterministic evaluation on fixed, held-out goals (the same starts and goals for all)."""
 
-    episodes: int = 20
-    """episodes per evaluation (fixed seeds: the same starts and goals for every arm and run)"""
     every: int = 50_000
     """env steps between evaluations during training (0: only at the end)"""
-    seed: int = 1_000_000
-    """first evaluation episode's seed; training seeds are small, so these are held out"""
     trajectories: int = 3
     """episodes of the final evaluation whose paths are kept for the 3-D figure"""
     solved_success: float = 0.9
     """an evaluation with at least this success rate counts as solving"""
-    solved_consecutive: int = 2
-    """steps-to-solve: the first of this many consecutive solving evaluations"""
 
 
 @dataclass(frozen=True)
