@@ -13,13 +13,13 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from stlreward.experiments.config import to_mapping
+from stlreward.experiments.config import ConfigError, to_mapping
 from stlreward.experiments.runner import RunSpec
 from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
 from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.termination import TerminalReward
 
-__all__ = ["ARMS", "RUN_AXES", "ShapingSettings", "make_shaper", "run_specs"]
+__all__ = ["ARMS", "RUN_AXES", "ShapingSettings", "check_runs", "make_shaper", "run_specs"]
 
 ARMS = ("vanilla", "bhnr", "tltl", "past_window")
 RUN_AXES = ("arms", "seeds", "workers")
@@ -59,6 +59,29 @@ def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> BHNR | CausalS
             terminal_reward=shaping.terminal_reward,
         )
     raise ValueError(f"unknown arm {arm!r}; known: {', '.join(ARMS)}")
+
+
+def check_runs(config: Any) -> None:
+    """Check a case study's run axes (``arms``, ``seeds``, ``steps``, ``workers``, ``evaluation``).
+
+    Raises:
+        ConfigError: an unknown arm, a non-positive count, or an evaluation schedule with no
+            episodes or a negative period.
+    """
+    unknown = [arm for arm in config.arms if arm not in ARMS]
+    if unknown:
+        raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
+    if config.seeds < 1 or config.steps < 1 or config.workers < 1:
+        raise ConfigError(
+            "seeds, steps and workers must be positive, received "
+            f"{config.seeds}, {config.steps}, {config.workers}"
+        )
+    evaluation = config.evaluation
+    if evaluation.episodes < 1 or evaluation.every < 0:
+        raise ConfigError(
+            "evaluation.episodes must be positive and evaluation.every >= 0, received "
+            f"{evaluation.episodes}, {evaluation.every}"
+        )
 
 
 def run_specs(experiment: str, config: Any) -> list[RunSpec]:

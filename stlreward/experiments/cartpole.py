@@ -31,7 +31,6 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stlreward.experiments import arms
 from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, write_rows
 from stlreward.experiments.config import (
-    ConfigError,
     EvaluationSchedule,
     from_mapping,
     to_mapping,
@@ -126,13 +125,7 @@ class CartPoleConfig:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
     def __post_init__(self) -> None:
-        unknown = [arm for arm in self.arms if arm not in ARMS]
-        if unknown:
-            raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
-        if self.seeds < 1 or self.steps < 1:
-            raise ConfigError(
-                f"seeds and steps must be positive, received {self.seeds}, {self.steps}"
-            )
+        arms.check_runs(self)
 
 
 def run_specs(config: CartPoleConfig) -> list[RunSpec]:

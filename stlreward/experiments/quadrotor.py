@@ -183,20 +183,8 @@ class QuadrotorConfig:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
     def __post_init__(self) -> None:
-        unknown = [arm for arm in self.arms if arm not in ARMS]
-        if unknown:
-            raise ConfigError(f"unknown arm {unknown[0]!r}; known: {', '.join(ARMS)}")
-        if self.seeds < 1 or self.steps < 1 or self.workers < 1:
-            raise ConfigError(
-                "seeds, steps and workers must be positive, received "
-                f"{self.seeds}, {self.steps}, {self.workers}"
-            )
+        arms.check_runs(self)
         evaluation = self.evaluation
-        if evaluation.episodes < 1 or evaluation.every < 0:
-            raise ConfigError(
-                "evaluation.episodes must be positive and evaluation.every >= 0, received "
-                f"{evaluation.episodes}, {evaluation.every}"
-            )
         if not 0 <= evaluation.trajectories <= evaluation.episodes:
             raise ConfigError(
                 f"evaluation.trajectories must be in 0 … episodes ({evaluation.episodes}), "
