@@ -11,15 +11,24 @@ its shaping settings (any object with the fields of :class:`ShapingSettings`):
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Protocol
 
 from stlreward.experiments.config import ConfigError, to_mapping
-from stlreward.experiments.runner import RunSpec
+from stlreward.experiments.runner import RunSpec, run_all, write_json_atomic
 from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
 from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.termination import TerminalReward
 
-__all__ = ["ARMS", "RUN_AXES", "ShapingSettings", "check_runs", "make_shaper", "run_specs"]
+__all__ = [
+    "ARMS",
+    "RUN_AXES",
+    "ShapingSettings",
+    "check_runs",
+    "make_shaper",
+    "run_case_study",
+    "run_specs",
+]
 
 ARMS = ("vanilla", "bhnr", "tltl", "past_window")
 RUN_AXES = ("arms", "seeds", "workers")
@@ -82,6 +91,24 @@ def check_runs(config: Any) -> None:
             "evaluation.episodes must be positive and evaluation.every >= 0, received "
             f"{evaluation.episodes}, {evaluation.every}"
         )
+
+
+def run_case_study(
+    experiment: str, config: Any, train: str, out: str | Path, quiet: bool = False
+) -> Path:
+    """Save the config in ``out`` and run (or resume) every arm × seed with ``train``.
+
+    Args:
+        train: the run function, ``"module:function"``.
+
+    Returns:
+        The experiment's folder, with ``config.json`` and one folder per run.
+    """
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(root / "config.json", to_mapping(config))
+    run_all(run_specs(experiment, config), train, root, workers=config.workers, quiet=quiet)
+    return root
 
 
 def run_specs(experiment: str, config: Any) -> list[RunSpec]:

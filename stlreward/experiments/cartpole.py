@@ -33,10 +33,9 @@ from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, write
 from stlreward.experiments.config import (
     EvaluationSchedule,
     from_mapping,
-    to_mapping,
 )
 from stlreward.experiments.report import Metric, write_report
-from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
+from stlreward.experiments.runner import RunContext, RunSpec
 from stlreward.integrations.sb3 import DoubleDQN, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
 from stlreward.semantics import robustness
@@ -271,10 +270,7 @@ def run_experiment(
     Returns:
         The path of ``report.md``.
     """
-    root = Path(out)
-    root.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(root / "config.json", to_mapping(config))
-    run_all(run_specs(config), f"{__name__}:train", root, workers=config.workers, quiet=quiet)
+    root = arms.run_case_study("cartpole", config, f"{__name__}:train", out, quiet)
     figure, table = write_report(
         root,
         METRICS,

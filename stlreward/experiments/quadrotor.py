@@ -57,7 +57,6 @@ from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
     from_mapping,
-    to_mapping,
 )
 from stlreward.experiments.report import (
     Metric,
@@ -66,7 +65,7 @@ from stlreward.experiments.report import (
     plot_trajectories,
     write_report,
 )
-from stlreward.experiments.runner import RunContext, RunSpec, run_all, write_json_atomic
+from stlreward.experiments.runner import RunContext, RunSpec
 from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
 from stlreward.semantics import robustness
@@ -413,10 +412,7 @@ def run_experiment(
     Returns:
         The path of ``report.md``.
     """
-    root = Path(out)
-    root.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(root / "config.json", to_mapping(config))
-    run_all(run_specs(config), f"{__name__}:train", root, workers=config.workers, quiet=quiet)
+    root = arms.run_case_study("quadrotor", config, f"{__name__}:train", out, quiet)
     figure, table = write_report(
         root,
         METRICS,
