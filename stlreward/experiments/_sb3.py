@@ -6,6 +6,8 @@
   learner saw (the arm's own, shaped reward) and the environment's.
 * :func:`summary`, :func:`steps_to_solve`, :func:`write_rows`: per-episode metrics to one
   number each, "solved" over consecutive evaluations, CSV rows.
+* :class:`EpisodeLog`: ``episodes.csv`` for the vectorised learners (what
+  :class:`~stlreward.integrations.sb3.callbacks.EpisodeLogger` writes for SB3).
 """
 
 from __future__ import annotations
@@ -24,7 +26,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stlreward.experiments.efficiency import first_step
 from stlreward.experiments.runner import RunContext
 
-__all__ = ["PeriodicEvaluation", "RolloutRewardLogger", "steps_to_solve", "summary", "write_rows"]
+__all__ = [
+    "EpisodeLog",
+    "PeriodicEvaluation",
+    "RolloutRewardLogger",
+    "steps_to_solve",
+    "summary",
+    "write_rows",
+]
 
 Metrics = Mapping[str, NDArray[np.float64]]
 """Per-episode metrics: name to an array of shape ``(episodes,)``."""
@@ -150,4 +159,21 @@ class RolloutRewardLogger(BaseCallback):
         self._file.flush()
 
     def _on_training_end(self) -> None:
+        self._file.close()
+
+
+class EpisodeLog:
+    """``episodes.csv`` of a run: ``step,length,return`` per finished training episode, flushed
+    as it comes (the same file as :class:`~stlreward.integrations.sb3.callbacks.EpisodeLogger`)."""
+
+    def __init__(self, path: Path) -> None:
+        self._file = open(path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["step", "length", "return"])
+
+    def write(self, step: int, length: int, episode_return: float) -> None:
+        self._writer.writerow([step, length, episode_return])
+        self._file.flush()
+
+    def close(self) -> None:
         self._file.close()

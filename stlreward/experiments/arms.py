@@ -8,13 +8,17 @@ its shaping settings (any object with the fields of :class:`ShapingSettings`):
 * ``tltl``: the episode's robustness at its last step (``EpisodeRobustness``);
 * ``past_window``: the robustness of the last w steps (``PastWindowRobustness``).
 
-and one more, not in the default set: ``bhnr_normalized``, BHNR's rewards divided by the running
-standard deviation of their discounted return (:class:`ReturnStdRewards`), which tests whether
-the reward's scale, rather than its shape, explains a difference.
+and two more, not in the default set: ``bhnr_normalized``, BHNR's rewards divided by the
+running standard deviation of their discounted return (:class:`ReturnStdRewards`), which tests
+whether the reward's scale, rather than its shape, explains a difference; and ``bhnr_scaled``,
+BHNR with every predicate divided by its signals' scale (the shaping section's ``scales``,
+:func:`~stlreward.shaping.scale_predicates`), which tests whether one conjunct in large units
+decides every minimum.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -39,7 +43,7 @@ __all__ = [
 
 ARMS = ("vanilla", "bhnr", "tltl", "past_window")
 """The arms a config runs by default."""
-KNOWN_ARMS = (*ARMS, "bhnr_normalized")
+KNOWN_ARMS = (*ARMS, "bhnr_normalized", "bhnr_scaled")
 """Every arm a config may name."""
 RUN_AXES = ("arms", "seeds", "first_seed", "workers")
 """Config fields that choose runs rather than set one: left out of each run's params."""
@@ -60,13 +64,28 @@ class ShapingSettings(Protocol):
     @property
     def terminal_reward(self) -> TerminalReward: ...
 
+    @property
+    def scales(self) -> Mapping[str, float]: ...
+
 
 def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> BHNR | CausalShaper:
     """The shaper of ``arm`` for a spec sampled every ``dt``."""
     if arm == "vanilla":
         return EnvReward()
-    if arm in ("bhnr", "bhnr_normalized"):
-        return BHNR(shaping.spec, shaping.semantics, dt, terminal_reward=shaping.terminal_reward)
+    if arm in ("bhnr", "bhnr_normalized", "bhnr_scaled"):
+        if arm != "bhnr_scaled":
+            return BHNR(
+                shaping.spec, shaping.semantics, dt, terminal_reward=shaping.terminal_reward
+            )
+        # A negative margin m becomes m / scale >= m / min(scales): dividing a numeric terminal
+        # reward (a bound of the unscaled rewards' worst return) by the smallest scale keeps it
+        # a bound of the scaled ones, so ending an episode still never pays.
+        terminal = shaping.terminal_reward
+        if isinstance(terminal, int | float):
+            terminal = terminal / min(shaping.scales.values())
+        return BHNR(
+            shaping.spec, shaping.semantics, dt, terminal_reward=terminal, scales=shaping.scales
+        )
     if arm == "tltl":
         return EpisodeRobustness(shaping.spec, shaping.semantics, dt)
     if arm == "past_window":
@@ -89,8 +108,8 @@ def check_runs(config: Any) -> None:
     """Check a case study's run axes (``arms``, ``seeds``, ``steps``, ``workers``, ``evaluation``).
 
     Raises:
-        ConfigError: an unknown arm, a non-positive count, or an evaluation schedule with no
-            episodes or a negative period.
+        ConfigError: an unknown arm, a non-positive count, an evaluation schedule with no
+            episodes or a negative period, or ``bhnr_scaled`` without positive scales.
     """
     unknown = [arm for arm in config.arms if arm not in KNOWN_ARMS]
     if unknown:
@@ -100,6 +119,14 @@ def check_runs(config: Any) -> None:
             "seeds, steps and workers must be positive, received "
             f"{config.seeds}, {config.steps}, {config.workers}"
         )
+    if "bhnr_scaled" in config.arms:
+        scales = config.shaping.scales
+        bad = {name: value for name, value in scales.items() if not value > 0}
+        if not scales or bad:
+            raise ConfigError(
+                "arm 'bhnr_scaled' needs shaping.scales, signal names to positive scales "
+                f"(e.g. {{pos = 0.05}}), received {scales!r}"
+            )
     evaluation = config.evaluation
     if evaluation.episodes < 1 or evaluation.every < 0:
         raise ConfigError(

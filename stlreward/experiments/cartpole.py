@@ -24,7 +24,6 @@ share inside |θ| < 2° and |x| < 0.5.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
@@ -40,7 +39,13 @@ from torch.utils.tensorboard import SummaryWriter
 
 from stlreward.envs.cartpole_agents import RESET_BOUND, SeededCartPoles
 from stlreward.experiments import arms
-from stlreward.experiments._sb3 import PeriodicEvaluation, steps_to_solve, summary, write_rows
+from stlreward.experiments._sb3 import (
+    EpisodeLog,
+    PeriodicEvaluation,
+    steps_to_solve,
+    summary,
+    write_rows,
+)
 from stlreward.experiments.config import ConfigError, EvaluationSchedule, from_mapping
 from stlreward.experiments.efficiency import efficiency, efficiency_table, plot_share_solved
 from stlreward.experiments.report import (
@@ -134,6 +139,10 @@ class ShapingConfig:
     """w of the past_window baseline"""
     terminal_reward: float | Literal["worst"] = "worst"
     """reward of a terminating step: 'worst' (⊥, 0 under filtering) or a number"""
+    scales: dict[str, float] = field(default_factory=dict)
+    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
+    is divided by its signals' scale (e.g. ``{x = 0.5, theta = 0.0349}``: the bounds of spec
+    (5)), so conjuncts in different units weigh alike"""
 
 
 @dataclass(frozen=True)
@@ -380,23 +389,6 @@ def evaluate_agents(
         }
         for k in range(agents)
     ]
-
-
-class EpisodeLog:
-    """``episodes.csv`` of a run: ``step,length,return`` per finished training episode, flushed
-    as it comes (the same file as :class:`~stlreward.integrations.sb3.callbacks.EpisodeLogger`)."""
-
-    def __init__(self, path: Path) -> None:
-        self._file = open(path, "w", newline="")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(["step", "length", "return"])
-
-    def write(self, step: int, length: int, episode_return: float) -> None:
-        self._writer.writerow([step, length, episode_return])
-        self._file.flush()
-
-    def close(self) -> None:
-        self._file.close()
 
 
 def _episode_metrics(states: np.ndarray) -> dict[str, float]:

@@ -109,6 +109,14 @@ def _convert(hint: Any, value: Any, where: str) -> Any:
             raise ConfigError(f"{where} must be a list, received {value!r}")
         (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
         return tuple(_convert(item, v, where) for v in value)
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where} must be a table (name = value), received {value!r}")
+        key_hint, value_hint = typing.get_args(hint)
+        return {
+            _convert(key_hint, k, where): _convert(value_hint, v, f"{where}.{k}")
+            for k, v in value.items()
+        }
     if origin is typing.Literal:
         if value not in typing.get_args(hint):
             raise ConfigError(f"{where} must be one of {typing.get_args(hint)}, received {value!r}")

@@ -32,15 +32,17 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
+from torch.utils.tensorboard import SummaryWriter
 
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
 from stlreward.envs import QuadrotorVectorEnv
@@ -54,6 +56,7 @@ from stlreward.envs.quadrotor_v0 import (
 from stlreward.experiments import arms
 from stlreward.experiments._quadrotor_vec import SB3QuadrotorVecEnv
 from stlreward.experiments._sb3 import (
+    EpisodeLog,
     PeriodicEvaluation,
     RolloutRewardLogger,
     steps_to_solve,
@@ -73,10 +76,12 @@ from stlreward.experiments.report import (
     results_table,
     write_report,
 )
-from stlreward.experiments.runner import RunContext, RunSpec, write_json_atomic
+from stlreward.experiments.runner import RunContext, RunSpec, in_batches, write_json_atomic
 from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
+from stlreward.learners.ppo import PPOSettings, PPOTrainer
 from stlreward.semantics import robustness
+from stlreward.shaping.normalize import ReturnStdRewards
 
 __all__ = [
     "ARMS",
@@ -149,6 +154,48 @@ class LearnerConfig:
     log_std_init: float = 0.0
     """initial log standard deviation of the Gaussian policy (SB3's default: std 1, the whole
     action box)"""
+    normalize_observations: bool = False
+    """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
+    observations only; the STL arms still read the raw signals)"""
+    normalize_rewards: bool = False
+    """every arm's rewards divided by the running standard deviation of their discounted
+    return, per sub-environment (:class:`~stlreward.shaping.normalize.ReturnStdRewards`, the
+    rule of Gymnasium's ``NormalizeReward``): reward (6) and robustness values on one scale"""
+    implementation: Literal["vectorized", "sb3"] = "vectorized"
+    """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
+    ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
+
+    def __post_init__(self) -> None:
+        if self.implementation not in ("vectorized", "sb3"):
+            raise ConfigError(
+                f"learner.implementation must be 'vectorized' or 'sb3', received "
+                f"{self.implementation!r}"
+            )
+        if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
+            raise ConfigError(
+                "learner.normalize_observations and normalize_rewards are implemented by the "
+                "vectorized learner only"
+            )
+
+    def ppo_settings(self) -> PPOSettings:
+        """The vectorised learner's settings: the same PPO as the SB3 path's."""
+        return PPOSettings(
+            learning_rate=self.learning_rate,
+            n_envs=self.n_envs,
+            n_steps=self.n_steps,
+            batch_size=self.batch_size,
+            n_epochs=self.n_epochs,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            clip_range=self.clip_range,
+            ent_coef=self.ent_coef,
+            vf_coef=self.vf_coef,
+            max_grad_norm=self.max_grad_norm,
+            normalize_observations=self.normalize_observations,
+            log_std_init=self.log_std_init,
+            pi_arch=self.net_arch,
+            vf_arch=self.net_arch,
+        )
 
 
 @dataclass(frozen=True)
@@ -166,6 +213,10 @@ class ShapingConfig:
     terminal_reward: float = -1210.0
     """reward of a terminating step for bhnr and past_window (never used unless
     env.terminate_on_collision): −60.5 / (1 − γ), the worst rate margin's discounted return"""
+    scales: dict[str, float] = field(default_factory=dict)
+    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
+    is divided by its signals' scale (e.g. ``{pos = 0.05, omega = 0.0873}``: metres of the
+    goal radius, rad/s of the 5°/s bound), so conjuncts in different units weigh alike"""
 
 
 @dataclass(frozen=True)
@@ -246,23 +297,29 @@ class QuadrotorConfig:
 LEARNING_DESIGN: dict[str, Any] = {
     "env": {
         "terminate_on_collision": True,
-        "action_scale": 0.3,
+        "action_scale": 0.15,
         "max_distance": 2.5,
         "max_speed": 5.0,
         "extended_observation": True,
     },
     "learner": {
-        "gamma": 0.99,
-        "learning_rate": 3e-4,
+        "gamma": 0.995,
+        "learning_rate": 1e-3,
         "ent_coef": 0.0,
-        "n_envs": 256,
-        "n_steps": 64,
-        "batch_size": 512,
+        "n_envs": 128,
+        "n_steps": 128,
+        "batch_size": 4096,
         "n_epochs": 10,
         "log_std_init": -1.0,
+        "normalize_observations": True,
+        "normalize_rewards": True,
     },
-    # -60.5 / (1 - 0.99): the worst rate margin's discounted return at the design's gamma
-    "shaping": {"terminal_reward": -6050.0},
+    # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
+    "shaping": {
+        "terminal_reward": -12100.0,
+        # bhnr_scaled: metres over the goal radius, rad/s over the 5 deg/s bound
+        "scales": {"pos": 0.05, "omega": 0.0873},
+    },
 }
 """The learning design (docs/envs/quadrotor.md, "Learning design"): the sections it changes
 from the paper's literal Table II reading, which stays the default."""
@@ -287,9 +344,168 @@ def run_specs(config: QuadrotorConfig) -> list[RunSpec]:
 # One run
 
 
-def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
-    """Train one arm and seed; log to the run's folder; return the final evaluation's metrics."""
-    config = from_mapping(QuadrotorConfig, {**spec.params, "arms": [spec.arm], "seeds": 1})
+def _config(spec: RunSpec) -> QuadrotorConfig:
+    return from_mapping(QuadrotorConfig, {**spec.params, "arms": [spec.arm], "seeds": 1})
+
+
+@in_batches(lambda spec: spec.params["learner"].get("implementation") == "vectorized")
+def train(specs: Sequence[RunSpec], contexts: Sequence[RunContext]) -> list[dict[str, Any]]:
+    """Train runs of one arm and settings (a batch: every seed at once if vectorised); log to
+    each run's folder; return each run's final evaluation metrics."""
+    if _config(specs[0]).learner.implementation == "sb3":
+        return [train_sb3(spec, context) for spec, context in zip(specs, contexts, strict=True)]
+    return train_vectorized(specs, contexts)
+
+
+def train_vectorized(
+    specs: Sequence[RunSpec], contexts: Sequence[RunContext]
+) -> list[dict[str, Any]]:
+    """Train the seeds of ``specs`` (one arm, one config) as one batch of PPO agents.
+
+    The same logs as :func:`train_sb3` in each run's folder; evaluations happen at the first
+    env step at or past each multiple of ``evaluation.every``, inside the rollout, as SB3's
+    callback does (so on the policy of the last update).
+    """
+    config = _config(specs[0])
+    learner, evaluation, seeds = config.learner, config.evaluation, [s.seed for s in specs]
+    total = len(seeds) * learner.n_envs
+    trainer = PPOTrainer(
+        _vector_env(total, config.env, learner.gamma),
+        seeds,
+        arms.make_shaper(specs[0].arm, config.shaping, DT),
+        learner.ppo_settings(),
+        SIGNALS,
+        config.shaping.partial_length,
+        normalize=(
+            ReturnStdRewards(total, learner.gamma)
+            if learner.normalize_rewards
+            else arms.make_normalizer(specs[0].arm, total, learner.gamma)
+        ),
+    )
+    logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
+    # the same folder layout as SB3's tensorboard_log (tb/run_1)
+    boards = [SummaryWriter(str(context.dir / "tb" / "run_1")) for context in contexts]
+    rollout_rows: list[list[dict[str, float]]] = [[] for _ in specs]  # rollouts.csv
+    rows: list[list[dict[str, float]]] = [[] for _ in specs]
+    state = {"next_eval": evaluation.every, "eval_seconds": 0.0}
+
+    def evaluate_all(step: int) -> tuple[list[Episodes], list[dict[str, NDArray[np.float64]]]]:
+        started = time.perf_counter()
+        episodes = _agents_rollout(trainer, evaluation, config)
+        metrics = [episode_metrics(agent_episodes) for agent_episodes in episodes]
+        state["eval_seconds"] += time.perf_counter() - started
+        for k, agent_metrics in enumerate(metrics):
+            rows[k].append({"step": float(step), **summary(agent_metrics)})
+            for key, value in rows[k][-1].items():
+                boards[k].add_scalar(f"eval/{key}", value, step)
+        return episodes, metrics
+
+    def on_step(step: int, trainer: PPOTrainer) -> None:
+        if evaluation.every and step >= state["next_eval"]:
+            state["next_eval"] = (step // evaluation.every + 1) * evaluation.every
+            if step < config.steps:
+                evaluate_all(step)
+                for k, context in enumerate(contexts):
+                    write_rows(context.dir / "eval.csv", rows[k])  # readable while running
+
+    start, logged = time.perf_counter(), 0
+    try:
+        while trainer.num_timesteps < config.steps:
+            rollout = trainer.collect_rollout(on_step)
+            assert rollout is not None  # on_step never stops training
+            trainer.update(rollout)
+            for episode in trainer.episodes[logged:]:
+                logs[episode.agent].write(episode.step, episode.length, episode.env_return)
+            logged = len(trainer.episodes)
+            record = trainer.rollouts[-1]
+            for k, context in enumerate(contexts):
+                rollout_rows[k].append(
+                    {
+                        "step": record.step,
+                        "reward": float(record.reward[k]),
+                        "env_reward": float(record.env_reward[k]),
+                    }
+                )
+                boards[k].add_scalar("rollout/reward", float(record.reward[k]), record.step)
+                write_rows(context.dir / "rollouts.csv", rollout_rows[k])
+                context.progress(trainer.num_timesteps, config.steps)
+    finally:
+        for log, board in zip(logs, boards, strict=True):
+            log.close()
+            board.close()
+    training_seconds = time.perf_counter() - start - state["eval_seconds"]
+
+    episodes, finals = evaluate_all(trainer.num_timesteps)
+    results = []
+    for k, context in enumerate(contexts):
+        write_rows(context.dir / "eval.csv", rows[k])
+        _save_trajectories(context.dir / "trajectories.npz", episodes[k], evaluation.trajectories)
+        results.append(
+            _result(
+                rows[k],
+                finals[k],
+                evaluation,
+                {
+                    "train_steps_per_s": trainer.num_timesteps / training_seconds,
+                    "reward_per_step": float(np.mean([row["reward"] for row in rollout_rows[k]])),
+                },
+            )
+        )
+    return results
+
+
+class _BatchPolicy:
+    """``predict`` over S agents' copies of the evaluation episodes, agent k's in block k."""
+
+    def __init__(self, trainer: PPOTrainer) -> None:
+        self.trainer = trainer
+
+    def predict(self, obs: NDArray[Any], deterministic: bool = True) -> tuple[NDArray[Any], None]:
+        agents = self.trainer.agents
+        actions = self.trainer.act(obs.reshape(agents, -1, obs.shape[-1]), deterministic)
+        return actions.reshape(len(obs), -1), None
+
+
+def _agents_rollout(
+    trainer: PPOTrainer, evaluation: EvaluationConfig, config: QuadrotorConfig
+) -> list[Episodes]:
+    """Every agent's deterministic policy on the evaluation episodes, in one batched env."""
+    episodes = rollout(
+        _BatchPolicy(trainer), evaluation, config.env, config.learner.gamma, copies=trainer.agents
+    )
+    count = evaluation.episodes
+    blocks = [slice(k * count, (k + 1) * count) for k in range(trainer.agents)]
+    return [Episodes(episodes.states[b], episodes.rewards[b], episodes.lengths[b]) for b in blocks]
+
+
+def _result(
+    rows: list[dict[str, float]],
+    final: dict[str, NDArray[np.float64]],
+    evaluation: EvaluationConfig,
+    training: dict[str, float],
+) -> dict[str, Any]:
+    """A run's result: the final evaluation's means, steps to solve and hold, training."""
+    means = summary(final)
+    return {
+        **{key: None if math.isnan(value) else value for key, value in means.items()},
+        "steps_to_solve": steps_to_solve(
+            rows, "success", evaluation.solved_success, evaluation.solved_consecutive
+        ),
+        **{
+            f"steps_to_hold_{round(share * 100)}": steps_to_solve(
+                rows, "hold", share, evaluation.solved_consecutive
+            )
+            for share in HOLD_SHARES
+        },
+        **training,
+        **{f"eval_{key}": final[key].tolist() for key in ("success", "hold", "final_distance")},
+    }
+
+
+def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
+    """Train one arm and seed with Stable-Baselines3; log to the run's folder; return the
+    final evaluation's metrics."""
+    config = _config(spec)
     learner, evaluation = config.learner, config.evaluation
     # One batched simulator steps every worker (sub-env i seeded spec.seed + i, as
     # make_vec_env would); its infos carry each episode's return under reward (6), so
@@ -338,22 +554,15 @@ def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     progress.add(model.num_timesteps, final)
     write_rows(context.dir / "eval.csv", progress.rows)
     _save_trajectories(context.dir / "trajectories.npz", episodes, evaluation.trajectories)
-    means = summary(final)
-    return {
-        **{key: None if math.isnan(value) else value for key, value in means.items()},
-        "steps_to_solve": steps_to_solve(
-            progress.rows, "success", evaluation.solved_success, evaluation.solved_consecutive
-        ),
-        **{
-            f"steps_to_hold_{round(share * 100)}": steps_to_solve(
-                progress.rows, "hold", share, evaluation.solved_consecutive
-            )
-            for share in HOLD_SHARES
+    return _result(
+        progress.rows,
+        final,
+        evaluation,
+        {
+            "train_steps_per_s": model.num_timesteps / training_seconds,
+            "reward_per_step": float(np.mean(rewards.rewards)),
         },
-        "train_steps_per_s": model.num_timesteps / training_seconds,
-        "reward_per_step": float(np.mean(rewards.rewards)),
-        **{f"eval_{key}": final[key].tolist() for key in ("success", "hold", "final_distance")},
-    }
+    )
 
 
 def _vector_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
@@ -387,7 +596,11 @@ class Episodes(NamedTuple):
 
 
 def rollout(
-    model: Any, evaluation: EvaluationConfig, env: EnvConfig, gamma: float = LearnerConfig.gamma
+    model: Any,
+    evaluation: EvaluationConfig,
+    env: EnvConfig,
+    gamma: float = LearnerConfig.gamma,
+    copies: int = 1,
 ) -> Episodes:
     """Run the deterministic policy once on each fixed evaluation episode.
 
@@ -400,12 +613,16 @@ def rollout(
         evaluation: the episodes.
         env: the environment's settings (as in training).
         gamma: the learner's discount, which sets the env's terminal reward (6).
+        copies: run the episodes this many times over in one batch (block c of ``episodes``
+            sub-envs is copy c), for a ``model`` that acts for several agents at once.
     """
-    envs = _vector_env(evaluation.episodes, env, gamma)
-    obs, _ = envs.reset(seed=evaluation.seed)
+    total = copies * evaluation.episodes
+    envs = _vector_env(total, env, gamma)
+    episode_seeds = [evaluation.seed + i for i in range(evaluation.episodes)]
+    obs, _ = envs.reset(seed=episode_seeds * copies)
     states, rewards = [obs.astype(np.float64)], []
-    lengths = np.zeros(evaluation.episodes, dtype=np.intp)
-    active = np.ones(evaluation.episodes, dtype=bool)
+    lengths = np.zeros(total, dtype=np.intp)
+    active = np.ones(total, dtype=bool)
     while active.any():
         # One batched forward pass; ended episodes' sub-envs autoreset and are masked out
         # (SAME_STEP: the observation of an ended sub-env is already its next start).
@@ -482,8 +699,9 @@ def reference_result(config: QuadrotorConfig, folder: Path | None = None) -> dic
     there.
     """
     task = config.env.task(config.learner.gamma)
-    episodes = rollout(GeometricController(task=task), config.evaluation, config.env,
-                       config.learner.gamma)  # fmt: skip
+    episodes = rollout(
+        GeometricController(task=task), config.evaluation, config.env, config.learner.gamma
+    )
     metrics = episode_metrics(episodes)
     result: dict[str, Any] = {
         key: None if math.isnan(value) else value for key, value in summary(metrics).items()

@@ -35,6 +35,7 @@ project's :class:`~stlreward.envs.QuadrotorVectorEnv` or a Gymnasium ``SyncVecto
 Example:
     >>> import gymnasium as gym
     >>> from gymnasium.vector import AutoresetMode
+from gymnasium.wrappers.utils import RunningMeanStd
     >>> from stlreward.shaping import EnvReward
     >>> def make_env(num_envs):
     ...     return gym.make_vec("Pendulum-v1", num_envs, vectorization_mode="sync",
@@ -56,6 +57,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
+from gymnasium.wrappers.utils import RunningMeanStd
 from numpy.typing import NDArray
 
 from stlreward.learners.batched import (
@@ -65,6 +67,7 @@ from stlreward.learners.batched import (
     clip_grad_norm_per_agent,
 )
 from stlreward.shaping import PartialSignalRecorder, SignalMap, SignalSource
+from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.recorder import Delivery, Shaper
 
 __all__ = [
@@ -110,6 +113,11 @@ class PPOSettings:
     """clip of the value change per update (None: no clip; depends on the reward scale)"""
     normalize_advantage: bool = True
     """normalise the advantages of each minibatch (of more than one step)"""
+    normalize_observations: bool = False
+    """what SB3's ``VecNormalize(norm_obs=True, norm_reward=False)`` does: the policy sees
+    ``clip((obs − mean) / sqrt(var + 1e-8), ±10)``, with each agent's running mean and variance
+    over every observation its sub-environments returned (the shaper still reads the raw
+    observations, so STL signals keep their physical units)"""
     ent_coef: float = 0.0
     """entropy coefficient"""
     vf_coef: float = 0.5
@@ -128,17 +136,27 @@ class PPOSettings:
     """Adam's ε (SB3 sets 1e-5 for its actor-critic policies)"""
 
     def __post_init__(self) -> None:
-        counts = {name: getattr(self, name) for name in ("n_envs", "n_steps", "batch_size",
-                                                          "n_epochs")}  # fmt: skip
-        bad = {name: value for name, value in counts.items()
-               if isinstance(value, bool) or not isinstance(value, int) or value < 1}  # fmt: skip
+        counts = {
+            name: getattr(self, name) for name in ("n_envs", "n_steps", "batch_size", "n_epochs")
+        }
+        bad = {
+            name: value
+            for name, value in counts.items()
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1
+        }
         if bad:
             raise LearnerError(f"PPOSettings: {bad} must be positive integers")
-        positive = {"learning_rate": self.learning_rate, "clip_range": self.clip_range,
-                    "max_grad_norm": self.max_grad_norm, "adam_eps": self.adam_eps,
-                    "clip_range_vf": self.clip_range_vf, "target_kl": self.target_kl}  # fmt: skip
-        bad_values = {name: value for name, value in positive.items()
-                      if value is not None and not value > 0}  # fmt: skip
+        positive = {
+            "learning_rate": self.learning_rate,
+            "clip_range": self.clip_range,
+            "max_grad_norm": self.max_grad_norm,
+            "adam_eps": self.adam_eps,
+            "clip_range_vf": self.clip_range_vf,
+            "target_kl": self.target_kl,
+        }
+        bad_values = {
+            name: value for name, value in positive.items() if value is not None and not value > 0
+        }
         if bad_values:
             raise LearnerError(f"PPOSettings: {bad_values} must be positive")
         if not (0 <= self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
@@ -206,10 +224,18 @@ class BatchedActorCritic(torch.nn.Module):
         super().__init__()
         pi_seeds, vf_seeds = zip(*(_derived_seeds(seed, 2) for seed in seeds), strict=True)
         root2 = math.sqrt(2)
-        self.pi = BatchedMLP([obs_dim, *settings.pi_arch, action_dim], pi_seeds, torch.tanh,
-                             gains=[root2] * len(settings.pi_arch) + [0.01])  # fmt: skip
-        self.vf = BatchedMLP([obs_dim, *settings.vf_arch, 1], vf_seeds, torch.tanh,
-                             gains=[root2] * len(settings.vf_arch) + [1.0])  # fmt: skip
+        self.pi = BatchedMLP(
+            [obs_dim, *settings.pi_arch, action_dim],
+            pi_seeds,
+            torch.tanh,
+            gains=[root2] * len(settings.pi_arch) + [0.01],
+        )
+        self.vf = BatchedMLP(
+            [obs_dim, *settings.vf_arch, 1],
+            vf_seeds,
+            torch.tanh,
+            gains=[root2] * len(settings.vf_arch) + [1.0],
+        )
         self.log_std = torch.nn.Parameter(
             torch.full((len(seeds), 1, action_dim), float(settings.log_std_init))
         )
@@ -298,8 +324,9 @@ class BatchedAdam:
         torch._foreach_mul_(update, [step_size.view(shape) for shape in shapes])
         torch._foreach_sub_(params, update)
         if active is not None and frozen is not None:  # the others keep what they had
-            for tensor, old, shape in zip((*params, *exp_avg, *exp_avg_sq), frozen,
-                                          shapes * 3, strict=True):  # fmt: skip
+            for tensor, old, shape in zip(
+                (*params, *exp_avg, *exp_avg_sq), frozen, shapes * 3, strict=True
+            ):
                 tensor.copy_(torch.where(active.view(shape), tensor, old))
         self.steps = steps
 
@@ -438,6 +465,9 @@ class PPOTrainer:
             steps' vector-env infos.
         partial_length: τ_p (BHNR only).
         sliding: the sliding variant of BHNR.
+        normalize: rescales the delivered rewards (e.g.
+            :class:`~stlreward.shaping.normalize.ReturnStdRewards` over the ``S · n_envs``
+            sub-environments), as the recorder's option of that name.
 
     Raises:
         LearnerError: no seeds, the env's size, autoreset mode or spaces do not fit.
@@ -458,6 +488,7 @@ class PPOTrainer:
         signal_map: SignalMap | Mapping[str, SignalSource] | None = None,
         partial_length: int | None = None,
         sliding: bool = False,
+        normalize: RewardNormalizer | None = None,
     ) -> None:
         if not seeds:
             raise LearnerError("PPOTrainer needs at least one seed (one agent per seed)")
@@ -481,12 +512,26 @@ class PPOTrainer:
         self.noise = AgentStreams([s[0] for s in streams])
         self.shuffle = AgentStreams([s[1] for s in streams])
         self.recorder = PartialSignalRecorder(
-            shaper, signal_map, agents * n, partial_length=partial_length, sliding=sliding
+            shaper,
+            signal_map,
+            agents * n,
+            partial_length=partial_length,
+            sliding=sliding,
+            normalize=normalize,
         )
 
         # Like SB3's make_vec_env(seed=s): agent k's sub-env j starts from seed s_k + j.
         obs, _ = env.reset(seed=[seed + j for seed in self.seeds for j in range(n)])
         self._obs = np.asarray(obs, dtype=np.float32).reshape(agents * n, self.obs_dim)
+        # One statistic per agent, shape (S, obs_dim): every agent adds n observations a step,
+        # so Gymnasium's batched update of all rows at once is each agent's own update.
+        # (Gymnasium's RunningMeanStd has no type hints.)
+        self.obs_rms = (
+            RunningMeanStd(shape=(agents, self.obs_dim))  # type: ignore[no-untyped-call]
+            if settings.normalize_observations
+            else None
+        )
+        self._observe(self._obs)
         self._episode_starts = np.ones(agents * n, dtype=bool)
         self._episode_return = np.zeros(agents * n)
         self._episode_length = np.zeros(agents * n, dtype=np.int64)
@@ -517,7 +562,7 @@ class PPOTrainer:
                 f"act needs observations of shape ({self.agents}, B, {self.obs_dim}), received "
                 f"{tuple(x.shape)}"
             )
-        mean = self.policy.pi(x)
+        mean = self.policy.pi(self._normalized(x))
         if not deterministic:
             mean = mean + torch.randn_like(mean) * self.policy.log_std.exp()
         clipped: NDArray[np.float32] = np.clip(mean.numpy(), self.low, self.high)
@@ -546,7 +591,7 @@ class PPOTrainer:
         std = self.policy.log_std.detach().exp()  # (S, 1, A): fixed within a rollout
 
         for step in range(steps):
-            obs = torch.from_numpy(self._obs).view(agents, n, self.obs_dim)
+            obs = self._normalized(torch.from_numpy(self._obs).view(agents, n, self.obs_dim))
             with torch.no_grad():
                 mean, values = self.policy.pi(obs), self.policy.values(obs)
             # Normal.rsample: loc + ε · scale, ε from the agent's own stream.
@@ -557,6 +602,7 @@ class PPOTrainer:
 
             next_obs, rewards, terminated, truncated, infos = self.env.step(clipped)
             next_obs = np.asarray(next_obs, dtype=np.float32).reshape(total, self.obs_dim)
+            self._observe(next_obs)  # before normalising anything of this step, as SB3 does
             terminated = np.asarray(terminated, dtype=bool)
             truncated = np.asarray(truncated, dtype=bool)
             done = terminated | truncated
@@ -565,9 +611,9 @@ class PPOTrainer:
                 reached[step, i] = np.asarray(infos["final_obs"][i]).reshape(self.obs_dim)
             timeouts = truncated & ~terminated
             if timeouts.any():  # SB3: reward += γ · V(terminal observation) at a truncation
+                ends = torch.from_numpy(reached[step]).view(agents, n, self.obs_dim)
                 with torch.no_grad():
-                    terminal = self.policy.values(torch.from_numpy(reached[step]).view(
-                        agents, n, self.obs_dim)).reshape(total).numpy()  # fmt: skip
+                    terminal = self.policy.values(self._normalized(ends)).reshape(total).numpy()
                 bootstrap[step] = np.where(timeouts, settings.gamma * terminal, 0.0)
 
             obs_buf[step], action_buf[step] = obs, actions
@@ -582,26 +628,63 @@ class PPOTrainer:
             if callback is not None and callback(self.num_timesteps, self) is False:
                 return None
 
-        shaped = self._shaped_rewards(reached, terminated_buf, truncated_buf, infos_buf,
-                                      env_rewards)  # fmt: skip
+        shaped = self._shaped_rewards(
+            reached, terminated_buf, truncated_buf, infos_buf, env_rewards
+        )
         with torch.no_grad():
-            last_values = self.policy.values(torch.from_numpy(self._obs).view(agents, n, -1))
+            last_values = self.policy.values(
+                self._normalized(torch.from_numpy(self._obs).view(agents, n, self.obs_dim))
+            )
         per_env = (steps, agents, n)
         rewards_gae = (shaped + bootstrap).reshape(per_env)
         advantages, returns = compute_gae(
-            rewards_gae, value_buf.numpy(), starts.reshape(per_env), last_values.numpy(),
-            self._episode_starts.reshape(agents, n), settings.gamma, settings.gae_lambda,
-        )  # fmt: skip
-        self.rollouts.append(RolloutRecord(
-            self.num_timesteps, shaped.reshape(per_env).mean(axis=(0, 2), dtype=np.float64),
-            env_rewards.reshape(per_env).mean(axis=(0, 2), dtype=np.float64)))  # fmt: skip
+            rewards_gae,
+            value_buf.numpy(),
+            starts.reshape(per_env),
+            last_values.numpy(),
+            self._episode_starts.reshape(agents, n),
+            settings.gamma,
+            settings.gae_lambda,
+        )
+        self.rollouts.append(
+            RolloutRecord(
+                self.num_timesteps,
+                shaped.reshape(per_env).mean(axis=(0, 2), dtype=np.float64),
+                env_rewards.reshape(per_env).mean(axis=(0, 2), dtype=np.float64),
+            )
+        )
         return Rollout(
-            obs_buf, action_buf, log_prob_buf, value_buf, torch.from_numpy(advantages),
-            torch.from_numpy(returns), torch.from_numpy(rewards_gae),
+            obs_buf,
+            action_buf,
+            log_prob_buf,
+            value_buf,
+            torch.from_numpy(advantages),
+            torch.from_numpy(returns),
+            torch.from_numpy(rewards_gae),
             torch.from_numpy(shaped.reshape(per_env)),
-            torch.from_numpy(env_rewards.reshape(per_env)), reached,
+            torch.from_numpy(env_rewards.reshape(per_env)),
+            reached,
             torch.from_numpy(starts.reshape(per_env)),
-        )  # fmt: skip
+        )
+
+    def _observe(self, obs: NDArray[np.float32]) -> None:
+        """Add the observations the sub-environments returned, ``(S · n, obs_dim)``, to the
+        agents' statistics (SB3's VecNormalize updates at reset and at every step)."""
+        if self.obs_rms is not None:
+            per_agent = obs.reshape(self.agents, self.settings.n_envs, self.obs_dim)
+            self.obs_rms.update_from_moments(  # type: ignore[no-untyped-call]
+                per_agent.mean(axis=1, dtype=np.float64),
+                per_agent.var(axis=1, dtype=np.float64),
+                self.settings.n_envs,
+            )
+
+    def _normalized(self, obs: torch.Tensor) -> torch.Tensor:
+        """What the policy sees of observations ``(S, B, obs_dim)``."""
+        if self.obs_rms is None:
+            return obs
+        mean = torch.from_numpy(self.obs_rms.mean[:, None, :].astype(np.float32))
+        std = torch.from_numpy(np.sqrt(self.obs_rms.var[:, None, :] + 1e-8).astype(np.float32))
+        return torch.clamp((obs - mean) / std, -10.0, 10.0)
 
     def _shaped_rewards(
         self,
@@ -618,9 +701,16 @@ class PPOTrainer:
         def store(delivery: Delivery) -> None:
             shaped[delivery.payloads.astype(np.intp), delivery.envs] = delivery.rewards
 
-        store(self.recorder.add_steps(reached, terminated, truncated, infos,
-                                      env_rewards=env_rewards,
-                                      payloads=np.arange(len(reached))))  # fmt: skip
+        store(
+            self.recorder.add_steps(
+                reached,
+                terminated,
+                truncated,
+                infos,
+                env_rewards=env_rewards,
+                payloads=np.arange(len(reached)),
+            )
+        )
         store(self.recorder.flush())
         return shaped
 
@@ -629,9 +719,14 @@ class PPOTrainer:
         self._episode_length += 1
         for i in np.flatnonzero(done):
             agent = int(i) // self.settings.n_envs
-            self.episodes.append(EpisodeRecord(
-                agent, self.num_timesteps, int(self._episode_length[i]),
-                float(self._episode_return[i])))  # fmt: skip
+            self.episodes.append(
+                EpisodeRecord(
+                    agent,
+                    self.num_timesteps,
+                    int(self._episode_length[i]),
+                    float(self._episode_return[i]),
+                )
+            )
         self._episode_return[done] = 0.0
         self._episode_length[done] = 0
 
@@ -669,15 +764,20 @@ class PPOTrainer:
         approx_kl_mean = torch.full((agents,), math.nan, dtype=torch.float64)
         last_loss = torch.full((agents,), math.nan)
         for epoch in range(settings.n_epochs):
-            order = (torch.from_numpy(self.shuffle.permutations(size)) if permutations is None
-                     else permutations[epoch])  # fmt: skip
+            order = (
+                torch.from_numpy(self.shuffle.permutations(size))
+                if permutations is None
+                else permutations[epoch]
+            )
             epoch_sums, epoch_counts = torch.zeros_like(sums), torch.zeros_like(counts)
             for start in range(0, size, settings.batch_size):
                 index = order[:, start : start + settings.batch_size]
                 obs, actions, old_log_probs, old_values, advantages, returns = (
-                    x[rows, index] for x in data)  # fmt: skip
-                loss, terms, approx_kl = self._losses(obs, actions, old_log_probs, old_values,
-                                                      advantages, returns)  # fmt: skip
+                    x[rows, index] for x in data
+                )
+                loss, terms, approx_kl = self._losses(
+                    obs, actions, old_log_probs, old_values, advantages, returns
+                )
                 if settings.target_kl is not None:  # SB3 stops before this minibatch's step
                     active &= ~(approx_kl > 1.5 * settings.target_kl)
                     if not active.any():
@@ -734,8 +834,9 @@ class PPOTrainer:
         policy_loss = -torch.min(advantages * ratio, advantages * clipped_ratio).mean(1)
         if settings.clip_range_vf is not None:
             change = values - old_values
-            values = old_values + torch.clamp(change, -settings.clip_range_vf,
-                                              settings.clip_range_vf)  # fmt: skip
+            values = old_values + torch.clamp(
+                change, -settings.clip_range_vf, settings.clip_range_vf
+            )
         value_loss = ((returns - values) ** 2).mean(1)
         entropy_loss = -entropy.mean(1)
         loss = policy_loss + settings.ent_coef * entropy_loss + settings.vf_coef * value_loss

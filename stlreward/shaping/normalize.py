@@ -124,18 +124,45 @@ class ReturnStdRewards:
     def __call__(
         self, envs: NDArray[np.intp], rewards: NDArray[np.float64], episode_ends: NDArray[np.bool_]
     ) -> NDArray[np.float64]:
-        out = np.empty_like(rewards, dtype=np.float64)
-        for i, (env, reward) in enumerate(zip(envs, rewards, strict=True)):
-            g = self.returns[env] = self.gamma * self.returns[env] + reward
+        # Each sub-env's rewards are a sequence (its running return and variance), but distinct
+        # sub-envs are independent: step through the k-th reward of every sub-env at once, so
+        # a delivery of n rewards over E sub-envs costs n / E vectorised steps, not n Python
+        # ones, with the same arithmetic in the same order per sub-env.
+        envs = np.asarray(envs, dtype=np.intp)
+        rewards = np.asarray(rewards, dtype=np.float64)
+        episode_ends = np.asarray(episode_ends, dtype=bool)
+        out = np.empty_like(rewards)
+        for index in _by_occurrence(envs):
+            env = envs[index]
+            g = self.returns[env] = self.gamma * self.returns[env] + rewards[index]
             count = self.count[env]
             delta, total = g - self.mean[env], count + 1
             self.mean[env] += delta / total
             self.var[env] = (self.var[env] * count + delta**2 * count / total) / total
             self.count[env] = total
-            out[i] = reward / math.sqrt(self.var[env] + self.epsilon)
-            if episode_ends[i]:
-                self.returns[env] = 0.0
+            out[index] = rewards[index] / np.sqrt(self.var[env] + self.epsilon)
+            self.returns[env[episode_ends[index]]] = 0.0
         return out
 
     def __repr__(self) -> str:
         return f"ReturnStdRewards(gamma={self.gamma:g})"
+
+
+def _by_occurrence(envs: NDArray[np.intp]) -> list[NDArray[np.intp]]:
+    """Positions of the first reward of each sub-env in ``envs``, then of the second, ...
+
+    Example:
+        >>> [index.tolist() for index in _by_occurrence(np.array([3, 1, 3, 3]))]
+        [[0, 1], [2], [3]]
+    """
+    if not len(envs):
+        return []
+    order = np.argsort(envs, kind="stable")
+    sorted_envs = envs[order]
+    starts = np.flatnonzero(np.r_[True, sorted_envs[1:] != sorted_envs[:-1]])
+    counts = np.diff(np.r_[starts, len(envs)])
+    occurrence = np.empty(len(envs), dtype=np.intp)
+    occurrence[order] = np.arange(len(envs)) - np.repeat(starts, counts)
+    by_occurrence = np.argsort(occurrence, kind="stable")
+    bounds = np.cumsum(np.bincount(occurrence))[:-1]
+    return np.split(by_occurrence, bounds)

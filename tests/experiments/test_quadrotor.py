@@ -14,7 +14,8 @@ import pytest
 
 import stlreward as sr
 from stlreward.cli.main import main
-from stlreward.experiments import quadrotor
+from stlreward.envs.quadrotor_v0 import DT
+from stlreward.experiments import arms, quadrotor
 from stlreward.experiments._sb3 import steps_to_solve, summary
 from stlreward.experiments.config import ConfigError, from_mapping
 from stlreward.experiments.quadrotor import (
@@ -133,8 +134,9 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
 
 
 def test_summary_and_steps_to_solve() -> None:
-    means = summary({"a": np.array([1.0, 3.0]), "t": np.array([np.nan, 2.0]),
-                     "n": np.array([np.nan])})  # fmt: skip
+    means = summary(
+        {"a": np.array([1.0, 3.0]), "t": np.array([np.nan, 2.0]), "n": np.array([np.nan])}
+    )
     assert means["a"] == 2.0 and means["t"] == 2.0 and math.isnan(means["n"])  # noqa: PT018
     rows = [{"step": s, "success": v} for s, v in [(1, 1.0), (2, 0.5), (3, 0.9), (4, 0.95)]]
     assert steps_to_solve(rows, "success", 0.9, 2) == 3
@@ -194,6 +196,74 @@ def test_tiny_experiment_writes_runs_figures_and_report(tmp_path: Path) -> None:
     assert quadrotor.run_experiment(config, tmp_path, quiet=True) == report
 
 
+def test_the_sb3_implementation_writes_the_same_run_files(tmp_path: Path) -> None:
+    """The vectorised learner is the default; ``learner.implementation = "sb3"`` trains the
+    same algorithm with Stable-Baselines3, run by run, into the same files."""
+    assert LearnerConfig().implementation == "vectorized"
+    learner = dataclasses.replace(LearnerConfig(), n_epochs=1, implementation="sb3")
+    config = QuadrotorConfig(
+        arms=("bhnr",),
+        seeds=1,
+        steps=400,
+        workers=1,
+        learner=learner,
+        evaluation=EvaluationConfig(episodes=2, every=0, trajectories=1),
+    )
+    quadrotor.run_experiment(config, tmp_path, quiet=True)
+    run = tmp_path / "bhnr__seed0"
+    assert sorted(p.name for p in run.iterdir()) == sorted(
+        [
+            "episodes.csv",
+            "eval.csv",
+            "result.json",
+            "rollouts.csv",
+            "status.json",
+            "tb",
+            "trajectories.npz",
+        ]
+    )
+    with pytest.raises(
+        ConfigError,
+        match="normalize_observations and normalize_rewards are implemented by the vectorized",
+    ):
+        from_mapping(LearnerConfig, {"implementation": "sb3", "normalize_observations": True})
+
+
+def test_the_scaled_arm_divides_each_predicate_by_its_scale() -> None:
+    config = from_mapping(
+        QuadrotorConfig,
+        {"arms": ["bhnr_scaled"], "shaping": {"scales": {"pos": 0.05, "omega": 0.1}}},
+    )
+    shaper = arms.make_shaper("bhnr_scaled", config.shaping, DT)
+    assert isinstance(shaper, sr.BHNR) and shaper.scales == {"pos": 0.05, "omega": 0.1}  # noqa: PT018
+    rng = np.random.default_rng(0)
+    signals = {
+        "pos": rng.normal(size=(100, 3)),
+        "goal": np.zeros((100, 3)),
+        "omega": rng.normal(size=(100, 3)),
+    }
+    # by hand: the spec in those units, (0.05 − ‖x − g‖) / 0.05 = 1 − ‖x/0.05 − g/0.05‖, ...
+    by_hand = sr.BHNR(
+        "G(F[0,5](norm(pos - goal) <= 1) & norm(omega) <= 0.872664626)", "classical", DT
+    )
+    units = {
+        "pos": signals["pos"] / 0.05,
+        "goal": signals["goal"] / 0.05,
+        "omega": signals["omega"] / 0.1,
+    }
+    np.testing.assert_allclose(shaper.rewards(signals), by_hand.rewards(units), rtol=1e-6)
+    # a numeric terminal reward bounds the unscaled rewards' worst return; over the smallest
+    # scale it bounds the scaled ones
+    assert shaper.resolve_terminal_reward() == pytest.approx(config.shaping.terminal_reward / 0.05)
+    plain = arms.make_shaper("bhnr", config.shaping, DT)
+    assert not np.allclose(plain.rewards(signals), by_hand.rewards(units))
+    for scales in ({}, {"pos": 0.0}):
+        with pytest.raises(ConfigError, match="bhnr_scaled' needs shaping.scales"):
+            from_mapping(QuadrotorConfig, {"arms": ["bhnr_scaled"], "shaping": {"scales": scales}})
+    with pytest.raises(ConfigError, match="shaping: scales.pos must be float"):
+        from_mapping(QuadrotorConfig, {"shaping": {"scales": {"pos": "big"}}})
+
+
 def test_cli_runs_the_quadrotor_case(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "tiny.toml"
     config.write_text("[learner]\nn_epochs = 1\n[evaluation]\nepisodes = 1\ntrajectories = 1\n")
@@ -211,7 +281,7 @@ def test_cli_runs_the_quadrotor_case(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 def test_learning_design_is_valid_and_keeps_table_ii_as_the_default() -> None:
     design = quadrotor.learning_design()
-    assert design.env.terminate_on_collision and design.env.action_scale == 0.3  # noqa: PT018
+    assert design.env.terminate_on_collision and design.env.action_scale == 0.15  # noqa: PT018
     assert design.shaping.terminal_reward == pytest.approx(-60.5 / (1 - design.learner.gamma))
     task = design.env.task(design.learner.gamma)
     # ending an episode never pays: no step inside the region is as bad as the terminal reward
@@ -234,9 +304,12 @@ def test_a_short_run_on_the_learning_design_learns_to_stay_in_the_air(tmp_path: 
     region) get longer; success within 5 cm needs far more steps (docs/results/quadrotor.md)."""
     config = dataclasses.replace(
         quadrotor.learning_design(),
-        arms=("vanilla",), seeds=1, workers=1, steps=600_000,
+        arms=("vanilla",),
+        seeds=1,
+        workers=1,
+        steps=600_000,
         evaluation=EvaluationConfig(episodes=20, every=0),
-    )  # fmt: skip
+    )
     quadrotor.run_experiment(config, tmp_path, quiet=True)
     with open(tmp_path / "vanilla__seed0" / "episodes.csv") as handle:
         lengths = [int(row["length"]) for row in csv.DictReader(handle)]

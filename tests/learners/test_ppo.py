@@ -14,6 +14,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
 
 from stlreward.learners.batched import LearnerError
 from stlreward.learners.ppo import (
@@ -37,22 +38,38 @@ def _pendulums(num_envs: int) -> SyncVectorEnv:
 
 
 def _sb3_model(settings: PPOSettings, seed: int) -> PPO:
-    """SB3's PPO with ``settings`` on the same pendulums."""
+    """SB3's PPO with ``settings`` on the same pendulums (with ``VecNormalize`` of the
+    observations where ``settings.normalize_observations``)."""
     env = make_vec_env(
-        "Pendulum-v1", n_envs=settings.n_envs, seed=seed,
+        "Pendulum-v1",
+        n_envs=settings.n_envs,
+        seed=seed,
         env_kwargs={"max_episode_steps": PENDULUM_STEPS},
-    )  # fmt: skip
+    )
+    if settings.normalize_observations:
+        env = VecNormalize(env, norm_obs=True, norm_reward=False)
     return PPO(
-        "MlpPolicy", env, learning_rate=settings.learning_rate, n_steps=settings.n_steps,
-        batch_size=settings.batch_size, n_epochs=settings.n_epochs, gamma=settings.gamma,
-        gae_lambda=settings.gae_lambda, clip_range=settings.clip_range,
-        clip_range_vf=settings.clip_range_vf, ent_coef=settings.ent_coef,
-        vf_coef=settings.vf_coef, max_grad_norm=settings.max_grad_norm,
+        "MlpPolicy",
+        env,
+        learning_rate=settings.learning_rate,
+        n_steps=settings.n_steps,
+        batch_size=settings.batch_size,
+        n_epochs=settings.n_epochs,
+        gamma=settings.gamma,
+        gae_lambda=settings.gae_lambda,
+        clip_range=settings.clip_range,
+        clip_range_vf=settings.clip_range_vf,
+        ent_coef=settings.ent_coef,
+        vf_coef=settings.vf_coef,
+        max_grad_norm=settings.max_grad_norm,
         target_kl=settings.target_kl,
-        policy_kwargs={"net_arch": {"pi": list(settings.pi_arch), "vf": list(settings.vf_arch)},
-                       "log_std_init": settings.log_std_init},
-        seed=seed, device="cpu",
-    )  # fmt: skip
+        policy_kwargs={
+            "net_arch": {"pi": list(settings.pi_arch), "vf": list(settings.vf_arch)},
+            "log_std_init": settings.log_std_init,
+        },
+        seed=seed,
+        device="cpu",
+    )
 
 
 def _linears(module: torch.nn.Module) -> list[torch.nn.Linear]:
@@ -61,10 +78,12 @@ def _linears(module: torch.nn.Module) -> list[torch.nn.Linear]:
 
 def _load_sb3(trainer: PPOTrainer, agent: int, policy: Any) -> None:
     """Agent ``agent`` gets the weights of an SB3 ``ActorCriticPolicy``."""
-    trainer.policy.pi.load_linear_(agent, [*_linears(policy.mlp_extractor.policy_net),
-                                           policy.action_net])  # fmt: skip
-    trainer.policy.vf.load_linear_(agent, [*_linears(policy.mlp_extractor.value_net),
-                                           policy.value_net])  # fmt: skip
+    trainer.policy.pi.load_linear_(
+        agent, [*_linears(policy.mlp_extractor.policy_net), policy.action_net]
+    )
+    trainer.policy.vf.load_linear_(
+        agent, [*_linears(policy.mlp_extractor.value_net), policy.value_net]
+    )
     with torch.no_grad():
         trainer.policy.log_std[agent, 0] = policy.log_std
 
@@ -81,26 +100,60 @@ def _agent_parameters(trainer: PPOTrainer, agent: int) -> list[torch.Tensor]:
 
 def _sb3_parameters(policy: Any) -> list[torch.Tensor]:
     out = [policy.log_std]
-    for net, head in ((policy.mlp_extractor.policy_net, policy.action_net),
-                      (policy.mlp_extractor.value_net, policy.value_net)):  # fmt: skip
+    for net, head in (
+        (policy.mlp_extractor.policy_net, policy.action_net),
+        (policy.mlp_extractor.value_net, policy.value_net),
+    ):
         for linear in [*_linears(net), head]:
             out += [linear.weight, linear.bias]
     return [p.detach().clone() for p in out]
 
 
 SETTINGS = {
-    "plain": PPOSettings(n_envs=2, n_steps=16, batch_size=12, n_epochs=3, learning_rate=1e-3,
-                         ent_coef=0.01, pi_arch=(16, 8), vf_arch=(8,)),
-    "clipped values": PPOSettings(n_envs=3, n_steps=8, batch_size=7, n_epochs=2,
-                                  clip_range_vf=0.05, max_grad_norm=0.05, log_std_init=-0.5,
-                                  pi_arch=(16,), vf_arch=(16, 16)),
-    "target kl": PPOSettings(n_envs=2, n_steps=16, batch_size=8, n_epochs=4,
-                             learning_rate=3e-3, target_kl=0.002, pi_arch=(8,), vf_arch=(8,)),
-}  # fmt: skip
+    "plain": PPOSettings(
+        n_envs=2,
+        n_steps=16,
+        batch_size=12,
+        n_epochs=3,
+        learning_rate=1e-3,
+        ent_coef=0.01,
+        pi_arch=(16, 8),
+        vf_arch=(8,),
+    ),
+    "clipped values": PPOSettings(
+        n_envs=3,
+        n_steps=8,
+        batch_size=7,
+        n_epochs=2,
+        clip_range_vf=0.05,
+        max_grad_norm=0.05,
+        log_std_init=-0.5,
+        pi_arch=(16,),
+        vf_arch=(16, 16),
+    ),
+    "target kl": PPOSettings(
+        n_envs=2,
+        n_steps=16,
+        batch_size=8,
+        n_epochs=4,
+        learning_rate=3e-3,
+        target_kl=0.002,
+        pi_arch=(8,),
+        vf_arch=(8,),
+    ),
+}
 
 
-BUFFER = ("observations", "actions", "log_probs", "values", "advantages", "returns",
-          "rewards", "episode_starts")  # fmt: skip
+BUFFER = (
+    "observations",
+    "actions",
+    "log_probs",
+    "values",
+    "advantages",
+    "returns",
+    "rewards",
+    "episode_starts",
+)
 
 
 def _sb3_first_update(
@@ -139,8 +192,7 @@ def test_one_update_equals_sb3_from_the_same_weights_batch_and_order(
     settings = SETTINGS[name]
     sb3 = _sb3_first_update(settings, 3, monkeypatch)
     agent, agents = 1, 3
-    trainer = PPOTrainer(_pendulums(agents * settings.n_envs), [10, 11, 12], EnvReward(),
-                         settings)  # fmt: skip
+    trainer = PPOTrainer(_pendulums(agents * settings.n_envs), [10, 11, 12], EnvReward(), settings)
     _load_sb3(trainer, agent, sb3["policy"])
     before = _sb3_parameters(sb3["policy"])
     for mine, theirs in zip(_agent_parameters(trainer, agent), before, strict=True):
@@ -154,8 +206,19 @@ def test_one_update_equals_sb3_from_the_same_weights_batch_and_order(
         tensors.append(stacked)
     obs, actions, log_probs, values, advantages, returns = tensors
     zeros = torch.zeros_like(values)
-    rollout = Rollout(obs, actions, log_probs, values, advantages, returns, zeros, zeros, zeros,
-                      np.zeros(0, dtype=np.float32), zeros)  # fmt: skip
+    rollout = Rollout(
+        obs,
+        actions,
+        log_probs,
+        values,
+        advantages,
+        returns,
+        zeros,
+        zeros,
+        zeros,
+        np.zeros(0, dtype=np.float32),
+        zeros,
+    )
     size = settings.n_steps * settings.n_envs
     permutations = torch.stack(
         [torch.stack([torch.randperm(size) for _ in range(agents)]) for _ in sb3["orders"]]
@@ -173,17 +236,33 @@ def test_one_update_equals_sb3_from_the_same_weights_batch_and_order(
     assert stats.minibatches[agent] == minibatches
     logs = sb3["logs"]
     for key in ("loss", "policy_gradient_loss", "value_loss", "entropy_loss", "clip_fraction"):
-        assert getattr(stats, key)[agent] == pytest.approx(logs[f"train/{key}"], rel=1e-4,
-                                                           abs=1e-6), key  # fmt: skip
+        assert getattr(stats, key)[agent] == pytest.approx(
+            logs[f"train/{key}"], rel=1e-4, abs=1e-6
+        ), key
     assert stats.approx_kl[agent] == pytest.approx(logs["train/approx_kl"], rel=1e-3, abs=1e-8)
 
 
-def test_rollout_rewards_bootstraps_and_gae_equal_sb3s(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("normalize_observations", [False, True])
+def test_rollout_rewards_bootstraps_and_gae_equal_sb3s(
+    monkeypatch: pytest.MonkeyPatch, normalize_observations: bool
+) -> None:
     """Same weights and env seeds, a policy with σ = e^-20 (so the noise cannot matter): the
     rewards with SB3's γ·V(terminal) at each truncation, values, episode starts, advantages
-    and returns of a rollout with three time limits in it equal SB3's buffer."""
-    settings = PPOSettings(n_envs=2, n_steps=16, batch_size=32, n_epochs=1, log_std_init=-20,
-                           gamma=0.9, gae_lambda=0.8, pi_arch=(8,), vf_arch=(8,))  # fmt: skip
+    and returns of a rollout with three time limits in it equal SB3's buffer; with
+    ``normalize_observations``, SB3's buffer behind ``VecNormalize(norm_reward=False)``, whose
+    observations the policy saw and whose terminal observations it bootstrapped."""
+    settings = PPOSettings(
+        n_envs=2,
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        log_std_init=-20,
+        gamma=0.9,
+        gae_lambda=0.8,
+        pi_arch=(8,),
+        vf_arch=(8,),
+        normalize_observations=normalize_observations,
+    )
     sb3 = _sb3_first_update(settings, 3, monkeypatch)
     trainer = PPOTrainer(_pendulums(4), [7, 3], EnvReward(), settings)
     _load_sb3(trainer, 1, sb3["policy"])
@@ -197,11 +276,13 @@ def test_rollout_rewards_bootstraps_and_gae_equal_sb3s(monkeypatch: pytest.Monke
     bootstrap = rollout.rewards[:, 1].numpy() - rollout.env_rewards[:, 1].numpy()
     assert (bootstrap[truncated] != 0).all()
     assert (bootstrap[~truncated] == 0).all()
-    for mine, key in ((rollout.rewards, "rewards"), (rollout.values, "values"),
-                      (rollout.advantages, "advantages"),
-                      (rollout.returns, "returns")):  # fmt: skip
-        np.testing.assert_allclose(mine[:, 1].numpy(), sb3[key], rtol=1e-5, atol=1e-5,
-                                   err_msg=key)  # fmt: skip
+    for mine, key in (
+        (rollout.rewards, "rewards"),
+        (rollout.values, "values"),
+        (rollout.advantages, "advantages"),
+        (rollout.returns, "returns"),
+    ):
+        np.testing.assert_allclose(mine[:, 1].numpy(), sb3[key], rtol=1e-5, atol=1e-5, err_msg=key)
 
 
 def test_gae_equals_sb3s_rollout_buffer() -> None:
@@ -213,12 +294,19 @@ def test_gae_equals_sb3s_rollout_buffer() -> None:
     values = rng.normal(size=(steps, envs)).astype(np.float32)
     starts = (rng.random((steps, envs)) < 0.2).astype(np.float32)
     for t in range(steps):
-        buffer.add(np.zeros((envs, 2)), np.zeros((envs, 2)), rewards[t], starts[t],
-                   torch.from_numpy(values[t]), torch.zeros(envs))  # fmt: skip
+        buffer.add(
+            np.zeros((envs, 2)),
+            np.zeros((envs, 2)),
+            rewards[t],
+            starts[t],
+            torch.from_numpy(values[t]),
+            torch.zeros(envs),
+        )
     last_values, last_dones = rng.normal(size=envs).astype(np.float32), np.array([1, 0, 1])
     buffer.compute_returns_and_advantage(torch.from_numpy(last_values), last_dones)
-    advantages, returns = compute_gae(rewards, values, starts, last_values,
-                                      last_dones.astype(np.float32), 0.95, 0.9)  # fmt: skip
+    advantages, returns = compute_gae(
+        rewards, values, starts, last_values, last_dones.astype(np.float32), 0.95, 0.9
+    )
     np.testing.assert_allclose(advantages, buffer.advantages, rtol=1e-6)
     np.testing.assert_allclose(returns, buffer.returns, rtol=1e-6)
 
@@ -226,12 +314,13 @@ def test_gae_equals_sb3s_rollout_buffer() -> None:
 def test_bhnr_rewards_of_the_rollouts_equal_bhnr_rewards_of_each_slice() -> None:
     """Slices of τ_p = 3 steps from each episode's start, cut at the time limit (every 5 steps)
     and at each rollout's end (8 steps), as STLRolloutBuffer cuts them."""
-    shaper = BHNR("G(F[0, 0.1](x > 0.5) & y < 0.9)", "classical", dt=0.05,
-                  terminal_reward=None)  # fmt: skip
-    settings = PPOSettings(n_envs=2, n_steps=8, batch_size=8, n_epochs=1, pi_arch=(8,),
-                           vf_arch=(8,))  # fmt: skip
-    trainer = PPOTrainer(_pendulums(4), [1, 2], shaper, settings, {"x": 0, "y": 1},
-                         partial_length=3)  # fmt: skip
+    shaper = BHNR("G(F[0, 0.1](x > 0.5) & y < 0.9)", "classical", dt=0.05, terminal_reward=None)
+    settings = PPOSettings(
+        n_envs=2, n_steps=8, batch_size=8, n_epochs=1, pi_arch=(8,), vf_arch=(8,)
+    )
+    trainer = PPOTrainer(
+        _pendulums(4), [1, 2], shaper, settings, {"x": 0, "y": 1}, partial_length=3
+    )
     rollouts = [trainer.collect_rollout() for _ in range(2)]
     shaped = np.concatenate([r.shaped_rewards.numpy() for r in rollouts if r is not None])
     reached = np.concatenate([r.next_obs for r in rollouts if r is not None])  # (16, 4, 3)
@@ -251,8 +340,15 @@ def test_bhnr_rewards_of_the_rollouts_equal_bhnr_rewards_of_each_slice() -> None
 
 
 def _short_run(seeds: list[int], poison: int | None = None) -> PPOTrainer:
-    settings = PPOSettings(n_envs=2, n_steps=16, batch_size=8, n_epochs=2, pi_arch=(16,),
-                           vf_arch=(16,), learning_rate=1e-3)  # fmt: skip
+    settings = PPOSettings(
+        n_envs=2,
+        n_steps=16,
+        batch_size=8,
+        n_epochs=2,
+        pi_arch=(16,),
+        vf_arch=(16,),
+        learning_rate=1e-3,
+    )
     trainer = PPOTrainer(_pendulums(2 * len(seeds)), seeds, EnvReward(), settings)
     if poison is not None:
         with torch.no_grad():
@@ -270,8 +366,7 @@ def test_an_agents_run_does_not_depend_on_the_agents_beside_it() -> None:
 @pytest.mark.filterwarnings("ignore:.*NaN value", "ignore:.*not within the observation space")
 def test_a_nan_in_one_agent_never_reaches_another() -> None:
     healthy, poisoned = _short_run([3, 5]), _short_run([3, 5], poison=0)
-    for mine, theirs in zip(healthy.policy.parameters(), poisoned.policy.parameters(),
-                            strict=True):  # fmt: skip
+    for mine, theirs in zip(healthy.policy.parameters(), poisoned.policy.parameters(), strict=True):
         assert torch.equal(mine[1], theirs[1])
     assert not torch.isfinite(poisoned.policy.pi.weights[0][0]).all()
     assert np.isnan(poisoned.rollouts[-1].reward[0])
@@ -284,8 +379,9 @@ class Reach(gym.Env[np.ndarray, np.ndarray]):
     observation_space = spaces.Box(-np.inf, np.inf, (1,), np.float32)
     action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:  # fmt: skip
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self.x, self.t = self.np_random.uniform(-1, 1, size=1).astype(np.float32), 0
         return self.x.copy(), {}
@@ -311,11 +407,25 @@ def test_every_agent_learns_an_easy_task() -> None:
     def make_env(num_envs: int) -> SyncVectorEnv:
         return SyncVectorEnv([Reach] * num_envs, autoreset_mode=AutoresetMode.SAME_STEP)
 
-    settings = PPOSettings(n_envs=4, n_steps=64, batch_size=64, n_epochs=10, learning_rate=3e-3,
-                           gamma=0.9, pi_arch=(16,), vf_arch=(16,))  # fmt: skip
+    settings = PPOSettings(
+        n_envs=4,
+        n_steps=64,
+        batch_size=64,
+        n_epochs=10,
+        learning_rate=3e-3,
+        gamma=0.9,
+        pi_arch=(16,),
+        vf_arch=(16,),
+    )
     steps: list[int] = []
-    trainer = train_ppo_batch([0, 1, 2], make_env, EnvReward(), settings, steps=6000,
-                              callback=lambda step, _: steps.append(step) is None)  # fmt: skip
+    trainer = train_ppo_batch(
+        [0, 1, 2],
+        make_env,
+        EnvReward(),
+        settings,
+        steps=6000,
+        callback=lambda step, _: steps.append(step) is None,
+    )
     assert trainer.num_timesteps == 6144
     assert steps[-1] == 6144
     assert steps[0] == 4
@@ -329,8 +439,9 @@ def test_every_agent_learns_an_easy_task() -> None:
 
 def test_a_callback_returning_false_stops_training() -> None:
     settings = PPOSettings(n_envs=2, n_steps=8, batch_size=8, n_epochs=1)
-    trainer = train_ppo_batch([0], _pendulums, EnvReward(), settings, steps=1000,
-                              callback=lambda step, _: step < 20)  # fmt: skip
+    trainer = train_ppo_batch(
+        [0], _pendulums, EnvReward(), settings, steps=1000, callback=lambda step, _: step < 20
+    )
     assert trainer.num_timesteps == 20
     assert len(trainer.rollouts) == 1
 
@@ -347,8 +458,9 @@ def test_bad_settings_and_environments_are_refused() -> None:
     next_step = SyncVectorEnv([lambda: gym.make("Pendulum-v1")] * 2)
     with pytest.raises(LearnerError, match="SAME_STEP"):
         PPOTrainer(next_step, [0, 1], EnvReward(), PPOSettings())
-    cartpoles = SyncVectorEnv([lambda: gym.make("CartPole-v1")],
-                              autoreset_mode=AutoresetMode.SAME_STEP)  # fmt: skip
+    cartpoles = SyncVectorEnv(
+        [lambda: gym.make("CartPole-v1")], autoreset_mode=AutoresetMode.SAME_STEP
+    )
     with pytest.raises(LearnerError, match="Box action spaces"):
         PPOTrainer(cartpoles, [0], EnvReward(), PPOSettings())
     with pytest.raises(LearnerError, match="at least one seed"):

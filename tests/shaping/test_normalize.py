@@ -36,6 +36,31 @@ def test_return_std_equals_gymnasiums_running_mean_std_rule(
     np.testing.assert_allclose(out, expected, rtol=1e-9, atol=1e-12)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.floats(-5, 5), st.booleans()), max_size=40))
+def test_return_std_of_interleaved_sub_environments_is_each_ones_own_sequence(
+    steps: list[tuple[int, float, bool]],
+) -> None:
+    """Rewards of several sub-envs in any interleaving, over two deliveries: each reward is
+    what the rule of its own sub-env alone gives at that point of its sequence."""
+    rule, alone = ReturnStdRewards(num_envs=4, gamma=0.9), {}
+    half = len(steps) // 2
+    out = np.concatenate(
+        [
+            rule(
+                np.array([e for e, _, _ in part], dtype=np.intp),
+                np.array([r for _, r, _ in part]),
+                np.array([d for _, _, d in part], dtype=bool),
+            )
+            for part in (steps[:half], steps[half:])
+        ]
+    )
+    for i, (env, reward, end) in enumerate(steps):
+        one = alone.setdefault(env, ReturnStdRewards(num_envs=1, gamma=0.9))
+        expected = one(np.zeros(1, dtype=np.intp), np.array([reward]), np.array([end]))
+        assert out[i] == pytest.approx(expected[0], rel=1e-12, abs=1e-15)
+
+
 def test_return_std_keeps_sub_environments_apart_and_signs() -> None:
     rule = ReturnStdRewards(num_envs=2, gamma=0.9)
     rewards = np.array([1.0, 100.0, -2.0, 300.0])
