@@ -19,6 +19,9 @@ __all__ = [
     "SignalValueError",
     "SemanticsError",
     "ShapingError",
+    "EnvError",
+    "UsageError",
+    "CallOrderError",
     "DependencyNotInstalled",
 ]
 
@@ -74,6 +77,23 @@ class SemanticsError(STLError, ValueError):
 
 class ShapingError(STLError, ValueError):
     """A reward shaper, recorder or learner buffer was given an invalid option."""
+
+
+class EnvError(STLError, ValueError):
+    """An environment of :mod:`stlreward.envs` was given an invalid option or action.
+
+    Gymnasium's own checks (e.g. ``gymnasium.error.ResetNeeded``) keep their Gymnasium types.
+    """
+
+
+class UsageError(STLError, TypeError):
+    """An object of the wrong kind where stlreward needs one with a given interface (a shaper
+    without the :class:`~stlreward.shaping.Shaper` members, a model without an STL buffer)."""
+
+
+class CallOrderError(STLError, RuntimeError):
+    """Methods were called out of the order they need (e.g. a rollout buffer's steps added
+    without being recorded, because its callback is missing)."""
 
 
 class DependencyNotInstalled(STLError, ImportError):

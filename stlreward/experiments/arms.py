@@ -20,8 +20,7 @@ from typing import Any, Protocol
 
 from stlreward.experiments.config import ConfigError, to_mapping
 from stlreward.experiments.runner import RunSpec, run_all, write_json_atomic
-from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness
-from stlreward.shaping.baselines import CausalShaper
+from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness, Shaper
 from stlreward.shaping.normalize import ReturnStdRewards, RewardNormalizer
 from stlreward.shaping.termination import TerminalReward
 
@@ -61,7 +60,7 @@ class ShapingSettings(Protocol):
     def terminal_reward(self) -> TerminalReward: ...
 
 
-def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> BHNR | CausalShaper:
+def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> Shaper:
     """The shaper of ``arm`` for a spec sampled every ``dt``."""
     if arm == "vanilla":
         return EnvReward()

@@ -1,5 +1,8 @@
 """Shaping: rewards for learners from STL specs (partial signals, BHNR, delivery to learners).
 
+* :class:`Shaper`: what delivery needs of a shaper (BHNR, a baseline or a user's own class;
+  :mod:`~stlreward.shaping.protocol`), with :class:`SpecShaper`, the shared base of the
+  spec-based shapers, and :func:`slice_labeller` for rewards of whole partial signals.
 * :class:`BHNR`: the paper's reward vector of a partial signal (and its sliding variant).
 * :class:`SignalMap`: signal names to observation indices, slices or functions.
 * :class:`PartialSignalRecorder`: algorithm-agnostic delivery, one partial signal per
@@ -12,6 +15,7 @@
 Depends on :mod:`stlreward.semantics` and :mod:`stlreward.logic`; imports no RL library.
 """
 
+from stlreward.shaping._compiled import SpecShaper
 from stlreward.shaping.baselines import (
     CausalShaper,
     EnvReward,
@@ -19,6 +23,8 @@ from stlreward.shaping.baselines import (
     PastWindowRobustness,
 )
 from stlreward.shaping.bhnr import BHNR
+from stlreward.shaping.labellers import slice_labeller
+from stlreward.shaping.protocol import Labeller, Shaper
 from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, ShapedStep
 from stlreward.shaping.scales import scale_predicates
 from stlreward.shaping.signals import SignalMap, SignalSource
@@ -29,10 +35,14 @@ __all__ = [
     "Delivery",
     "EnvReward",
     "EpisodeRobustness",
+    "Labeller",
     "PartialSignalRecorder",
     "PastWindowRobustness",
     "ShapedStep",
+    "Shaper",
     "SignalMap",
     "SignalSource",
+    "SpecShaper",
     "scale_predicates",
+    "slice_labeller",
 ]

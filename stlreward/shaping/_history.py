@@ -1,12 +1,13 @@
-"""The per-sub-environment history that reward delivery reads, and the labeller protocol.
+"""The per-sub-environment history that reward delivery reads.
 
 A :class:`History` keeps, for each of ``n`` sub-environments, a ring of its newest samples
 (the signals and the caller's payloads) and how many of its newest steps have no reward yet
 (``open``). Steps arrive in batches of K steps (one step is a batch of one); :meth:`extend`
 writes a batch and describes each of its *cells* (an active (step, sub-env) pair) by where it
-stands in its episode and in its open run. A *labeller* then names, with a few vectorised
-operations for the whole batch, the cells at which steps become complete and their rewards,
-so a batch costs the same few NumPy calls whatever K is.
+stands in its episode and in its open run. A *labeller*
+(:class:`~stlreward.shaping.protocol.Labeller`) then names, with a few vectorised operations for
+the whole batch, the cells at which steps become complete and their rewards, so a batch costs the
+same few NumPy calls whatever K is. A cut of the stream (:meth:`History.cut`) is a batch too.
 
 Only a sub-environment's newest step can end its episode, and a step that ends one is
 rewarded at once, so termination flags and environment rewards need no ring.
@@ -16,12 +17,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Batch", "History", "Labeller", "Labels", "by_length"]
+__all__ = ["Batch", "History", "Labels", "by_length"]
 
 IntArray = NDArray[np.intp]
 FloatArray = NDArray[np.float64]
@@ -32,21 +33,6 @@ the cell's own step (``back = c - 1``: the c steps ending at the cell; ``back = 
 cell's own step)."""
 
 _GROWABLE_START = 64
-
-
-class Labeller(Protocol):
-    """Decides which steps are complete after a batch and computes their rewards."""
-
-    @property
-    def memory(self) -> int | None:
-        """Samples a window reads, up to its last (None: the whole episode)."""
-
-    @property
-    def max_delay(self) -> int:
-        """The most steps a reward waits for later samples (0: rewarded on arrival)."""
-
-    def label(self, batch: Batch) -> Labels:
-        """Rewards of the steps that the batch completes (see :data:`Labels`)."""
 
 
 @dataclass(frozen=True)
@@ -151,6 +137,22 @@ class History:
         cell = last[stepped]
         self.length[stepped] = np.where(batch.ended[cell], 0, batch.episode[cell])
         return batch
+
+    def cut(self, envs: IntArray) -> Batch:
+        """The newest step of each of ``envs`` as a batch that ends its open run with neither
+        flag, so that a labeller rewards a cut of the stream as it would an episode's end."""
+        flags = np.zeros(envs.size, dtype=bool)
+        return Batch(
+            history=self,
+            env=envs,
+            column=self.newest(envs),
+            run=self.open[envs] - 1,
+            episode=self.length[envs].copy(),
+            ended=np.ones(envs.size, dtype=bool),
+            terminated=flags,
+            truncated=flags,
+            env_rewards=np.zeros(envs.size),
+        )
 
     def window(self, envs: IntArray, ends: IntArray, length: int) -> dict[str, FloatArray]:
         """For each ``envs[i]``, its ``length`` samples ending at column ``ends[i]``."""

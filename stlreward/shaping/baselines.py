@@ -32,11 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlreward.errors import ShapingError
-from stlreward.logic import Formula, parse
-from stlreward.semantics import Algebra, Plan, compile_formula
-from stlreward.shaping._compiled import PicklablePlan
+from stlreward.logic import Formula
+from stlreward.semantics import Algebra
+from stlreward.shaping._compiled import SpecShaper
 from stlreward.shaping._history import Batch, Labels, by_length
-from stlreward.shaping.scales import scale_predicates
+from stlreward.shaping.protocol import Labeller
 from stlreward.shaping.termination import (
     TerminalReward,
     check_terminal_reward,
@@ -49,30 +49,50 @@ __all__ = ["CausalShaper", "EnvReward", "EpisodeRobustness", "PastWindowRobustne
 class CausalShaper(ABC):
     """A reward whose value at step t reads samples up to t: rewarded on arrival.
 
-    Subclasses set :attr:`signals`, :attr:`memory` and :attr:`terminal_reward` and implement
-    :meth:`label`, which rewards every step of a batch (each cell's own step).
+    A causal shaper is its own :class:`~stlreward.shaping.protocol.Labeller`. Subclasses set
+    :attr:`signals`, :attr:`memory` and :attr:`terminal_reward` and implement :meth:`label`,
+    which rewards every step of a batch (each cell's own step).
     """
 
-    signals: tuple[str, ...] = ()
     memory: int | None = 1
     """Samples of the current episode the reward reads, up to t (None: the whole episode)."""
     terminal_reward: TerminalReward = None
     max_delay = 0
     needs_env_rewards = False
 
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """The signal names the reward reads (none by default)."""
+        return ()
+
+    @property
+    def vector_signals(self) -> frozenset[str]:
+        """The signals read as vectors (none by default)."""
+        return frozenset()
+
     @abstractmethod
     def label(self, batch: Batch) -> Labels:
         """The reward of every cell's own step (see :data:`~stlreward.shaping._history.Labels`)."""
+
+    def labeller(self, partial_length: int | None, sliding: bool) -> Labeller:
+        """The shaper itself; ``partial_length`` does not apply.
+
+        Raises:
+            ShapingError: ``sliding`` is set (a BHNR option).
+        """
+        if sliding:
+            raise ShapingError(
+                f"sliding=True is a BHNR option; {self!r} rewards each step on arrival"
+            )
+        return self
 
     def resolve_terminal_reward(self) -> float | None:
         """The reward of a terminating step (None: the shaper's own reward).
 
         Raises:
-            SemanticsError: ``terminal_reward="worst"`` for rewards unbounded below.
+            SemanticsError: ``terminal_reward="worst"``, which needs the semantics of a spec.
         """
-        plan: Plan | None = getattr(self, "plan", None)
-        algebra = None if plan is None else plan.algebra
-        return resolve_terminal_reward(self.terminal_reward, algebra, repr(self))
+        return resolve_terminal_reward(self.terminal_reward, None, repr(self))
 
 
 class EnvReward(CausalShaper):
@@ -102,39 +122,16 @@ class EnvReward(CausalShaper):
         return "EnvReward()"
 
 
-class _SpecShaper(PicklablePlan, CausalShaper):
+class _SpecShaper(SpecShaper, CausalShaper):
     """Shared by the baselines that evaluate a whole spec on a window of past samples."""
 
-    def __init__(
-        self,
-        spec: str | Formula,
-        semantics: str | Algebra,
-        dt: float,
-        nonfinite_reward: float,
-        terminal_reward: TerminalReward,
-        scales: Mapping[str, float] | None,
-    ) -> None:
-        formula = parse(spec) if isinstance(spec, str) else spec
-        if scales:
-            formula = scale_predicates(formula, scales)
-        if not np.isfinite(nonfinite_reward):
-            raise ShapingError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
-        self.spec: Formula = formula
-        self.nonfinite_reward = float(nonfinite_reward)
-        self.terminal_reward = check_terminal_reward(terminal_reward)
-        self.plan: Plan = compile_formula(formula, semantics, dt)
-        self.signals = self.plan.signals
-
-    def robustness_at_start(self, batch: Batch, cells: NDArray[np.intp], lengths: NDArray[np.intp]
-                            ) -> Labels:  # fmt: skip
+    def robustness_at_start(
+        self, batch: Batch, cells: NDArray[np.intp], lengths: NDArray[np.intp]
+    ) -> Labels:
         """Each cell's own step gets ``ρ(spec, window, 0)`` on the ``lengths`` samples ending
         at it."""
         for length, group in by_length(cells, lengths):
-            values = self.plan(batch.window(group, length))[:, :1]
-            yield group, np.where(np.isfinite(values), values, self.nonfinite_reward), 0
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}('{self.spec}', semantics={self.plan.algebra.name})"
+            yield group, self.finite(self.plan(batch.window(group, length))[:, :1]), 0
 
 
 class EpisodeRobustness(_SpecShaper):
@@ -170,7 +167,14 @@ class EpisodeRobustness(_SpecShaper):
         terminal_reward: TerminalReward = None,
         scales: Mapping[str, float] | None = None,
     ) -> None:
-        super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
+        super().__init__(
+            spec,
+            semantics,
+            dt,
+            nonfinite_reward=nonfinite_reward,
+            terminal_reward=terminal_reward,
+            scales=scales,
+        )
 
     def label(self, batch: Batch) -> Labels:
         running = np.flatnonzero(~batch.ended)
@@ -210,7 +214,14 @@ class PastWindowRobustness(_SpecShaper):
     ) -> None:
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
             raise ShapingError(f"window must be a positive number of steps, received {window!r}")
-        super().__init__(spec, semantics, dt, nonfinite_reward, terminal_reward, scales)
+        super().__init__(
+            spec,
+            semantics,
+            dt,
+            nonfinite_reward=nonfinite_reward,
+            terminal_reward=terminal_reward,
+            scales=scales,
+        )
         self.window = window
         self.memory = window
 

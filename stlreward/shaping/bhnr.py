@@ -20,29 +20,24 @@ Example:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from typing import cast
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import FormulaError, MissingSignalError, ShapingError
-from stlreward.logic import Always, Eventually, Formula, parse
-from stlreward.semantics import Algebra, Plan, compile_formula
-from stlreward.shaping._compiled import PicklablePlan
-from stlreward.shaping.scales import scale_predicates
-from stlreward.shaping.termination import (
-    TerminalReward,
-    check_terminal_reward,
-    resolve_terminal_reward,
-)
+from stlreward.logic import Always, Eventually, Formula
+from stlreward.semantics import Algebra
+from stlreward.shaping._compiled import SpecShaper
+from stlreward.shaping.labellers import slice_labeller
+from stlreward.shaping.protocol import Labeller
+from stlreward.shaping.termination import TerminalReward
 
 __all__ = ["BHNR"]
 
 
-class BHNR(PicklablePlan):
+class BHNR(SpecShaper):
     """Rewards from the bounded horizon nominal robustness of partial signals.
 
     Args:
@@ -65,7 +60,9 @@ class BHNR(PicklablePlan):
     Raises:
         FormulaError: the spec is not ``G φ`` / ``F φ`` with an unbounded outer operator, or a
             scale is invalid.
-        ShapingError: ``terminal_reward`` is not "worst", a finite number or None.
+        ShapingError: ``nonfinite_reward`` is not finite, or ``terminal_reward`` is not
+            "worst", a finite number or None (the checks of every spec-based shaper,
+            :class:`~stlreward.shaping.SpecShaper`).
 
     Example:
         >>> import numpy as np, stlreward as sr
@@ -73,6 +70,8 @@ class BHNR(PicklablePlan):
         >>> [float(r) for r in shaper.rewards({"x": np.array([0.0, 1.0])})]
         [0.5, 0.0]
     """
+
+    needs_env_rewards = False
 
     def __init__(
         self,
@@ -84,27 +83,40 @@ class BHNR(PicklablePlan):
         terminal_reward: TerminalReward = "worst",
         scales: Mapping[str, float] | None = None,
     ) -> None:
-        formula = parse(spec) if isinstance(spec, str) else spec
-        if not isinstance(formula, Always | Eventually) or not formula.interval.is_unbounded:
+        super().__init__(
+            spec,
+            semantics,
+            dt,
+            nonfinite_reward=nonfinite_reward,
+            terminal_reward=terminal_reward,
+            scales=scales,
+        )
+
+    def planned(self, spec: Formula) -> Formula:
+        """The inner φ of ``spec = G φ`` or ``F φ``: BHNR evaluates φ at every step.
+
+        Raises:
+            FormulaError: the outer operator is not G or F, or has an interval.
+        """
+        if not isinstance(spec, Always | Eventually) or not spec.interval.is_unbounded:
             raise FormulaError(
                 "BHNR needs a spec 'G φ' or 'F φ' whose outer operator has no interval "
-                f"(paper, Definition 5); received '{formula}'"
+                f"(paper, Definition 5); received '{spec}'"
             )
-        if not math.isfinite(nonfinite_reward):
-            raise FormulaError(f"nonfinite_reward must be finite, received {nonfinite_reward}")
-        if scales:  # the rewrite keeps every node's type
-            formula = cast(Always | Eventually, scale_predicates(formula, scales))
-        self.spec: Formula = formula
-        self.phi: Formula = formula.arg
-        self.nonfinite_reward = float(nonfinite_reward)
-        self.terminal_reward: TerminalReward = check_terminal_reward(terminal_reward)
-        self.scales: dict[str, float] = dict(scales or {})
-        self.plan: Plan = compile_formula(self.phi, semantics, dt)
+        return spec.arg
 
     @property
-    def signals(self) -> tuple[str, ...]:
-        """The signal names the spec reads."""
-        return self.plan.signals
+    def phi(self) -> Formula:
+        """φ, the formula under the spec's outer operator."""
+        return self.plan.formula
+
+    def labeller(self, partial_length: int | None, sliding: bool) -> Labeller:
+        """Slices of ``partial_length`` steps (the paper's τ_p), or the sliding variant.
+
+        Raises:
+            ShapingError: ``partial_length`` is not a positive integer.
+        """
+        return slice_labeller(self.rewards, partial_length, sliding)
 
     def rewards(self, partial_signal: Mapping[str, ArrayLike]) -> NDArray[np.float64]:
         """One finite reward per step: ``r[t] = ρ(φ, x[t : j], t)`` for the partial signal x[i:j].
@@ -116,10 +128,7 @@ class BHNR(PicklablePlan):
         Returns:
             Array of shape ``(*batch, T)``.
         """
-        values = self.plan(partial_signal)
-        if not np.isfinite(values).all():
-            values = np.where(np.isfinite(values), values, self.nonfinite_reward)
-        return values
+        return self.finite(self.plan(partial_signal))
 
     def sliding_rewards(self, signal: Mapping[str, ArrayLike], length: int) -> NDArray[np.float64]:
         """The sliding variant: ``r[t] = ρ(φ, x[t : t + length], t)`` for every step t.
@@ -157,26 +166,16 @@ class BHNR(PicklablePlan):
         if steps <= length:
             return self.rewards(arrays)
         # shape: (*batch, T - length + 1, length[, k]) windows, with the window axis before k
-        windows = {
-            name: np.moveaxis(
-                sliding_window_view(a, length, axis=time_axis[name]), -1, time_axis[name]
-            )  # fmt: skip
-            for name, a in arrays.items()
-        }
+        windows = {}
+        for name, a in arrays.items():
+            axis = time_axis[name]
+            windows[name] = np.moveaxis(sliding_window_view(a, length, axis=axis), -1, axis)
         full = self.rewards(windows)[..., 0]
         if length == 1:
             return full
         tail = np.arange(steps - length + 1, steps)
         tails = {name: np.take(a, tail, axis=time_axis[name]) for name, a in arrays.items()}
         return np.concatenate([full, self.rewards(tails)], axis=-1)
-
-    def resolve_terminal_reward(self) -> float | None:
-        """The reward of a terminating step (None: its BHNR reward).
-
-        Raises:
-            SemanticsError: ``terminal_reward="worst"`` under semantics unbounded below.
-        """
-        return resolve_terminal_reward(self.terminal_reward, self.plan.algebra, repr(self))
 
     def __repr__(self) -> str:
         return f"BHNR('{self.spec}', semantics={self.plan.algebra.name}, dt={self.plan.dt:g})"

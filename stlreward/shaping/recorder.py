@@ -18,6 +18,8 @@ sub-environment. The rules (the same in the SB3 buffers, which use it):
   its window is full) or at that cut (:meth:`BHNR.sliding_rewards`).
 * **Baselines** (:mod:`stlreward.shaping.baselines`) read only the past: each step is
   delivered on arrival.
+* **Any other shaper** (:class:`~stlreward.shaping.Shaper`) is delivered by the labeller it
+  builds (:mod:`stlreward.shaping.protocol`), under the same rules.
 * **Termination**: a terminating step's reward becomes the shaper's resolved
   ``terminal_reward`` (:mod:`stlreward.shaping.termination`); truncated steps keep theirs,
   and the ``terminated``/``truncated`` flags are delivered apart so that a learner keeps
@@ -46,16 +48,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import ShapingError, SignalShapeError, SignalValueError
-from stlreward.shaping._history import Batch, History, Labeller, Labels, by_length
-from stlreward.shaping.baselines import CausalShaper
-from stlreward.shaping.bhnr import BHNR
+from stlreward.errors import ShapingError, SignalShapeError, SignalValueError, UsageError
+from stlreward.shaping._history import Batch, History
 from stlreward.shaping.normalize import RewardNormalizer
+from stlreward.shaping.protocol import Labeller, Shaper
 from stlreward.shaping.signals import SignalMap, SignalSource
 
-__all__ = ["Delivery", "PartialSignalRecorder", "ShapedStep"]
-
-Shaper = BHNR | CausalShaper
+__all__ = ["Delivery", "PartialSignalRecorder", "ShapedStep", "Shaper"]
 
 
 class ShapedStep(NamedTuple):
@@ -98,14 +97,15 @@ class PartialSignalRecorder:
     """Per-step rewards of ``shaper``, delivered once each step's partial signal is complete.
 
     Args:
-        shaper: a :class:`~stlreward.shaping.BHNR`, or a baseline from
-            :mod:`stlreward.shaping.baselines`.
+        shaper: a :class:`~stlreward.shaping.BHNR`, a baseline from
+            :mod:`stlreward.shaping.baselines`, or any :class:`~stlreward.shaping.Shaper`.
         signal_map: a :class:`~stlreward.shaping.SignalMap` or the mapping to build one from
             (None for shapers that read no signal, such as EnvReward).
         num_envs: sub-environments; each keeps its own partial signal.
-        partial_length: τ_p, the steps of a partial signal (BHNR only; the paper's cart-pole
-            uses 15). Ignored by baselines.
-        sliding: the sliding variant (BHNR only): each step sees the τ_p steps that follow it.
+        partial_length: τ_p, the steps of a partial signal (BHNR, or a shaper labelling
+            slices; the paper's cart-pole uses 15). Ignored by baselines.
+        sliding: the sliding variant (BHNR, or a shaper labelling slices): each step sees the
+            τ_p steps that follow it.
         normalize: rescales every delivered reward (after the terminal reward is applied), e.g.
             :class:`~stlreward.shaping.normalize.ReturnStdRewards`; None delivers them as the
             shaper gives them.
@@ -115,7 +115,8 @@ class PartialSignalRecorder:
         ShapingError: ``partial_length`` missing or not positive for BHNR, ``sliding`` with a
             baseline, or ``num_envs`` < 1.
         SemanticsError: the shaper's ``terminal_reward="worst"`` under semantics unbounded below.
-        TypeError: ``shaper`` is not a shaper.
+        UsageError: ``shaper`` lacks a member of the :class:`~stlreward.shaping.Shaper`
+            protocol.
 
     Example:
         A hand-written loop over a Gymnasium vector env (autoreset "next step": the step after
@@ -148,13 +149,16 @@ class PartialSignalRecorder:
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ShapingError(f"num_envs must be a positive integer, received {num_envs!r}")
+        if not isinstance(shaper, Shaper):
+            raise UsageError(
+                "shaper must have the members of stlreward.shaping.Shaper (signals, "
+                "vector_signals, needs_env_rewards, labeller, resolve_terminal_reward), "
+                f"received {type(shaper).__name__}"
+            )
         self.shaper = shaper
-        self.labeller: Labeller = _labeller(shaper, partial_length, sliding)
+        self.labeller: Labeller = shaper.labeller(partial_length, sliding)
         self.signal_map = SignalMap({} if signal_map is None else signal_map)
         self.signal_map.require(shaper.signals)
-        # The signals the spec reads through norm() or v[i]: the others must be scalars.
-        self._vectors: frozenset[str] = getattr(getattr(shaper, "plan", None), "vectors",
-                                                frozenset())  # fmt: skip
         self.num_envs = int(num_envs)
         self.partial_length = partial_length
         self.sliding = sliding
@@ -172,8 +176,9 @@ class PartialSignalRecorder:
         """Steps recorded but not yet delivered, per sub-environment: shape ``(num_envs,)``."""
         return self._history.open.copy()
 
-    def check_observation_shape(self, shape: tuple[int, ...] | Mapping[str, tuple[int, ...]]
-                                ) -> None:  # fmt: skip
+    def check_observation_shape(
+        self, shape: tuple[int, ...] | Mapping[str, tuple[int, ...]]
+    ) -> None:
         """Check the signal map's indices against one observation's shape, before any step.
 
         Args:
@@ -184,8 +189,11 @@ class PartialSignalRecorder:
             SignalShapeError: an index or key is outside the observation, or a signal the spec
                 uses as a scalar is mapped to several entries (or a vector to one).
         """
-        zeros: Any = ({key: np.zeros((1, *entry)) for key, entry in shape.items()}
-                      if isinstance(shape, Mapping) else np.zeros((1, *shape)))  # fmt: skip
+        zeros: Any
+        if isinstance(shape, Mapping):
+            zeros = {key: np.zeros((1, *entry)) for key, entry in shape.items()}
+        else:
+            zeros = np.zeros((1, *shape))
         sources = self.signal_map.sources
         names = [name for name in self.shaper.signals if not callable(sources[name])]
         self._check_ranks(self.signal_map(zeros, None, names), (1,))
@@ -230,15 +238,16 @@ class PartialSignalRecorder:
                 EnvReward gets no ``env_rewards``.
         """
         one = (1, self.num_envs)
-        flags = [self._per_step(value, name, bool, one) for value, name in (
-            (terminated, "terminated"), (truncated, "truncated"))]  # fmt: skip
         signals = self._signals(next_obs, infos, (self.num_envs,))
         ids = self._steps if payloads is None else _object_array(payloads, self.num_envs)
         return self._extend(
-            {name: value[None] for name, value in signals.items()}, flags[0], flags[1],
-            env_rewards, ids[None],
+            {name: value[None] for name, value in signals.items()},
+            self._per_step(terminated, "terminated", bool, one),
+            self._per_step(truncated, "truncated", bool, one),
+            env_rewards,
+            ids[None],
             None if active is None else self._per_step(active, "active", bool, one),
-        )  # fmt: skip
+        )
 
     def add_steps(
         self,
@@ -270,11 +279,14 @@ class PartialSignalRecorder:
         )
         steps = int(np.shape(first)[0]) if np.ndim(first) else 0
         shape = (steps, self.num_envs)
-        flags = [self._per_step(value, name, bool, shape) for value, name in (
-            (terminated, "terminated"), (truncated, "truncated"))]  # fmt: skip
         ids = self._steps + np.arange(steps)[:, None] if payloads is None else np.asarray(payloads)
         return self._extend(
-            self._signals(next_obs, infos, shape), flags[0], flags[1], env_rewards, ids, None
+            self._signals(next_obs, infos, shape),
+            self._per_step(terminated, "terminated", bool, shape),
+            self._per_step(truncated, "truncated", bool, shape),
+            env_rewards,
+            ids,
+            None,
         )
 
     def flush(self, envs: ArrayLike | None = None, *, end_episodes: bool = False) -> Delivery:
@@ -290,16 +302,8 @@ class PartialSignalRecorder:
         """
         history = self._history
         chosen = np.arange(self.num_envs) if envs is None else np.asarray(envs, dtype=np.intp)
-        delivery = _EMPTY
-        if isinstance(self.labeller, _Slices):  # only BHNR leaves steps open
-            cut = chosen[history.open[chosen] > 0]
-            parts = []
-            for length, group in by_length(cut, history.open[cut]):
-                newest = history.newest(group)
-                rewards = self.labeller.shaper.rewards(history.window(group, newest, length))
-                parts.append(self._part(group, newest, rewards, length - 1))
-            history.open[cut] = 0
-            delivery = _joined(parts)
+        cut = chosen[history.open[chosen] > 0]  # none but with a labeller that waits
+        delivery = self._labelled(history.cut(cut)) if cut.size else _EMPTY
         if end_episodes:
             history.length[chosen] = 0
         return self._normalized(delivery)
@@ -315,7 +319,7 @@ class PartialSignalRecorder:
     ) -> Delivery:
         history = self._history
         shape = terminated.shape
-        if getattr(self.shaper, "needs_env_rewards", False):
+        if self.shaper.needs_env_rewards:
             if env_rewards is None:
                 raise ShapingError(f"{self.shaper!r} needs env_rewards, the environment's rewards")
             rewards = self._per_step(env_rewards, "env_rewards", np.float64, shape)
@@ -327,14 +331,17 @@ class PartialSignalRecorder:
             payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
         batch = history.extend(signals, payloads, stepped, terminated, truncated, rewards)
         self._steps += stepped.sum(axis=0)
+        return self._normalized(self._labelled(batch))
+
+    def _labelled(self, batch: Batch) -> Delivery:
+        """The steps the labeller completes at ``batch``, no longer counted as open."""
         parts = [
-            self._part(batch.env[cells], batch.column[cells], rewards_, back,
-                       batch.terminated[cells], batch.truncated[cells])
-            for cells, rewards_, back in self.labeller.label(batch)
-        ]  # fmt: skip
+            self._part(batch, cells, rewards, back)
+            for cells, rewards, back in self.labeller.label(batch)
+        ]
         for part in parts:
-            history.open -= np.bincount(part.envs, minlength=self.num_envs)
-        return self._normalized(_joined(parts))
+            self._history.open -= np.bincount(part.envs, minlength=self.num_envs)
+        return _joined(parts)
 
     def _normalized(self, delivery: Delivery) -> Delivery:
         if self.normalize is None or not len(delivery):
@@ -345,22 +352,17 @@ class PartialSignalRecorder:
         return replace(delivery, rewards=np.asarray(rewards, dtype=np.float64))
 
     def _part(
-        self,
-        envs: NDArray[np.intp],
-        columns: NDArray[np.intp],
-        rewards: NDArray[np.float64],
-        back: int,
-        terminated: NDArray[np.bool_] | None = None,
-        truncated: NDArray[np.bool_] | None = None,
+        self, batch: Batch, cells: NDArray[np.intp], rewards: NDArray[np.float64], back: int
     ) -> Delivery:
-        """The steps ``back`` … ``back - c + 1`` before each (env, column), with their rewards."""
+        """The steps ``back`` … ``back - c + 1`` before each cell, with their rewards."""
         history = self._history
+        envs = batch.env[cells]
         count = rewards.shape[1]
-        cols = (columns[:, None] - back + np.arange(count)) % history.capacity
+        cols = (batch.column[cells][:, None] - back + np.arange(count)) % history.capacity
         flags = []
-        for ends in (terminated, truncated):
+        for ends in (batch.terminated[cells], batch.truncated[cells]):
             flag = np.zeros(rewards.shape, dtype=bool)
-            if ends is not None and back == count - 1:  # the last labelled step is the cell's
+            if back == count - 1:  # the last labelled step is the cell's
                 flag[:, -1] = ends
             flags.append(flag)
         if self.terminal_reward is not None and flags[0].any():
@@ -373,14 +375,17 @@ class PartialSignalRecorder:
             flags[1].ravel(),
         )
 
-    def _signals(self, obs: ArrayLike | Mapping[str, ArrayLike], infos: Any, lead: tuple[int, ...]
-                 ) -> dict[str, NDArray[np.float64]]:  # fmt: skip
+    def _signals(
+        self, obs: ArrayLike | Mapping[str, ArrayLike], infos: Any, lead: tuple[int, ...]
+    ) -> dict[str, NDArray[np.float64]]:
         signals = self.signal_map(obs, infos, self.shaper.signals)
         self._check_ranks(signals, lead)
         return signals
 
-    def _check_ranks(self, signals: Mapping[str, NDArray[np.float64]], lead: tuple[int, ...]
-                     ) -> None:  # fmt: skip
+    def _check_ranks(
+        self, signals: Mapping[str, NDArray[np.float64]], lead: tuple[int, ...]
+    ) -> None:
+        vectors = self.shaper.vector_signals  # the others must be one number per step
         for name, value in signals.items():
             if value.shape[: len(lead)] != lead:
                 raise SignalShapeError(
@@ -388,21 +393,22 @@ class PartialSignalRecorder:
                     f"per sub-environment, num_envs={self.num_envs}) was expected"
                 )
             source = self.signal_map.sources[name]
-            if name in self._vectors and value.ndim == len(lead):
+            if name in vectors and value.ndim == len(lead):
                 raise SignalShapeError(
                     f"signal {name!r} is used as a vector by the spec (norm() or [i]), but the "
                     f"signal map gives it one value per step (source {source!r}); map it to a "
                     "slice or a list of indices"
                 )
-            if name not in self._vectors and value.ndim > len(lead):
+            if name not in vectors and value.ndim > len(lead):
                 raise SignalShapeError(
                     f"signal {name!r} is used as a scalar by the spec, but the signal map gives "
                     f"it {value.shape[-1]} components per step (source {source!r}); map it to "
                     "one index, or use it as a vector in the spec (norm() or [i])"
                 )
 
-    def _check_finite(self, signals: Mapping[str, NDArray[np.float64]],
-                      stepped: NDArray[np.bool_]) -> None:  # fmt: skip
+    def _check_finite(
+        self, signals: Mapping[str, NDArray[np.float64]], stepped: NDArray[np.bool_]
+    ) -> None:
         """Refuse NaN or infinity in a step that counts, naming its step and sub-environment."""
         for name, value in signals.items():
             if math.isfinite(value.sum()):  # one reduction: the common case
@@ -418,8 +424,9 @@ class PartialSignalRecorder:
                     "must be finite"
                 )
 
-    def _per_step(self, value: ArrayLike, name: str, dtype: Any, shape: tuple[int, ...]
-                  ) -> NDArray[Any]:  # fmt: skip
+    def _per_step(
+        self, value: ArrayLike, name: str, dtype: Any, shape: tuple[int, ...]
+    ) -> NDArray[Any]:
         array = np.asarray(value, dtype=dtype)
         if array.shape == shape:
             return array
@@ -454,9 +461,13 @@ def _joined(parts: list[Delivery]) -> Delivery:
         return _EMPTY
     if len(parts) == 1:
         return parts[0]
-    return Delivery(*(np.concatenate(column) for column in zip(
-        *((p.envs, p.payloads, p.rewards, p.terminated, p.truncated) for p in parts),
-        strict=True)))  # fmt: skip
+    return Delivery(
+        np.concatenate([part.envs for part in parts]),
+        np.concatenate([part.payloads for part in parts]),
+        np.concatenate([part.rewards for part in parts]),
+        np.concatenate([part.terminated for part in parts]),
+        np.concatenate([part.truncated for part in parts]),
+    )
 
 
 _EMPTY = Delivery(
@@ -466,61 +477,3 @@ _EMPTY = Delivery(
     np.zeros(0, dtype=bool),
     np.zeros(0, dtype=bool),
 )
-
-
-class _Slices:
-    """BHNR on consecutive slices of ``length`` steps: a slice is rewarded when it ends."""
-
-    def __init__(self, shaper: BHNR, length: int) -> None:
-        self.shaper = shaper
-        self.length = length
-        self.memory = length
-        self.max_delay = length - 1
-
-    def label(self, batch: Batch) -> Labels:
-        # A slice ends after `length` steps of its run, or where its episode ends.
-        closing = np.flatnonzero(batch.ended | (batch.run % self.length == self.length - 1))
-        yield from self._whole(batch, closing, batch.run[closing] % self.length + 1)
-
-    def _whole(self, batch: Batch, cells: NDArray[np.intp], counts: NDArray[np.intp]) -> Labels:
-        """The ``counts`` steps ending at each cell, rewarded from one window of exactly them."""
-        for count, group in by_length(cells, counts):
-            yield group, self.shaper.rewards(batch.window(group, count)), count - 1
-
-
-class _Sliding(_Slices):
-    """BHNR on a window of ``length`` steps ahead of each step, cut at the episode's end."""
-
-    def label(self, batch: Batch) -> Labels:
-        # A window fills at the cell `length - 1` steps after its step ...
-        full = np.flatnonzero(~batch.ended & (batch.run >= self.length - 1))
-        if full.size:
-            window = batch.window(full, self.length)
-            yield full, self.shaper.rewards(window)[:, :1], self.length - 1
-        # ... or is cut short by the episode's end, which completes every open step.
-        ending = np.flatnonzero(batch.ended)
-        yield from self._whole(batch, ending, np.minimum(batch.run[ending], self.length - 1) + 1)
-
-
-def _labeller(shaper: Shaper, partial_length: int | None, sliding: bool) -> Labeller:
-    if isinstance(shaper, CausalShaper):
-        if sliding:
-            raise ShapingError(
-                f"sliding=True is a BHNR option; {shaper!r} rewards each step on arrival"
-            )
-        return shaper
-    if isinstance(shaper, BHNR):
-        if (
-            isinstance(partial_length, bool)
-            or not isinstance(partial_length, int | np.integer)
-            or partial_length < 1
-        ):
-            raise ShapingError(
-                "BHNR delivery needs partial_length, the paper's τ_p: a positive number of "
-                f"steps (its cart-pole uses 15), received {partial_length!r}"
-            )
-        return (_Sliding if sliding else _Slices)(shaper, int(partial_length))
-    raise TypeError(
-        "shaper must be a BHNR or a baseline of stlreward.shaping.baselines, received "
-        f"{type(shaper).__name__}"
-    )

@@ -41,10 +41,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
-from stlreward.errors import ShapingError
-from stlreward.shaping import PartialSignalRecorder, SignalMap, SignalSource
+from stlreward.errors import CallOrderError, ShapingError, UsageError
+from stlreward.shaping import PartialSignalRecorder, Shaper, SignalMap, SignalSource
 from stlreward.shaping.normalize import RewardNormalizer
-from stlreward.shaping.recorder import Delivery, Shaper
+from stlreward.shaping.recorder import Delivery
 
 __all__ = [
     "STLDictReplayBuffer",
@@ -68,15 +68,17 @@ class STLReplayBuffer(ReplayBuffer):
     Args:
         buffer_size, observation_space, action_space, device, n_envs, optimize_memory_usage,
             handle_timeout_termination: as for SB3's ``ReplayBuffer``.
-        shaper: a :class:`~stlreward.shaping.BHNR` or a baseline of
-            :mod:`stlreward.shaping.baselines`.
+        shaper: a :class:`~stlreward.shaping.BHNR`, a baseline of
+            :mod:`stlreward.shaping.baselines`, or any :class:`~stlreward.shaping.Shaper`
+            (docs/shaping.md, "Your own shaper").
         signal_map: signal names to observation indices, slices, ``(key, index)`` pairs of a
             dict observation, or ``f(obs, infos)``; signals are computed in batches of K steps,
             so a function receives observations of shape ``(K, n_envs, *obs_shape)`` and the
             list of the K steps' SB3 info lists. A ``Discrete`` observation is an array of
             shape ``(1,)``: index 0.
-        partial_length: τ_p, the steps of a partial signal (BHNR only).
-        sliding: the sliding variant of BHNR.
+        partial_length: τ_p, the steps of a partial signal (BHNR, or a shaper labelling
+            slices).
+        sliding: the sliding variant of BHNR (or of a shaper labelling slices).
         normalize: rescales the shaper's rewards as they are delivered
             (:mod:`stlreward.shaping.normalize`).
 
@@ -214,8 +216,7 @@ class STLReplayBuffer(ReplayBuffer):
         store the rewards of every slice they complete (:meth:`sample` calls it)."""
         if not self._waiting:
             return
-        rows, observed, reached, rewards, ended, infos = (list(column) for column in zip(
-            *self._waiting, strict=True))  # fmt: skip
+        rows, observed, reached, rewards, ended, infos = map(list, zip(*self._waiting, strict=True))
         self._waiting.clear()
         obs, next_obs = _stacked(observed), _stacked(reached)  # [K, n_envs, *obs_shape]
         dones = np.stack(ended).astype(bool).reshape(len(rows), self.n_envs)
@@ -231,11 +232,15 @@ class STLReplayBuffer(ReplayBuffer):
         start = 0
         for step in [*np.flatnonzero(jumps.any(axis=1)), len(rows)]:
             if step > start:
-                self._store(self.recorder.add_steps(
-                    _steps(next_obs, start, step), (dones & ~timeouts)[start:step],
-                    timeouts[start:step], infos[start:step],
+                delivery = self.recorder.add_steps(
+                    _steps(next_obs, start, step),
+                    (dones & ~timeouts)[start:step],
+                    timeouts[start:step],
+                    infos[start:step],
                     env_rewards=np.stack(rewards[start:step]),
-                    payloads=np.array(rows[start:step])))  # fmt: skip
+                    payloads=np.array(rows[start:step]),
+                )
+                self._store(delivery)
             if step < len(rows):
                 self._store(self.recorder.flush(np.flatnonzero(jumps[step]), end_episodes=True))
             start = step
@@ -274,8 +279,9 @@ class STLReplayBuffer(ReplayBuffer):
         )
         return ReplayBufferSamples(*(self.to_torch(item) for item in data))  # type: ignore[arg-type]
 
-    def _dones_and_rewards(self, rows: NDArray[np.intp], envs: NDArray[np.intp]
-                           ) -> tuple[NDArray[Any], NDArray[Any]]:  # fmt: skip
+    def _dones_and_rewards(
+        self, rows: NDArray[np.intp], envs: NDArray[np.intp]
+    ) -> tuple[NDArray[Any], NDArray[Any]]:
         dones = self.dones[rows, envs] * (1 - self.timeouts[rows, envs])
         return dones.reshape(-1, 1), self.rewards[rows, envs].reshape(-1, 1)
 
@@ -412,8 +418,8 @@ def _steps(obs: Any, start: int, stop: int | None = None) -> Any:
 def _previous(next_obs: Any, last: Any) -> Any:
     """For each step of a stack, the next observation of the step before it."""
     if isinstance(next_obs, dict):
-        return {key: _previous(value, None if last is None else last[key])
-                for key, value in next_obs.items()}  # fmt: skip
+        lasts = dict.fromkeys(next_obs) if last is None else last
+        return {key: _previous(value, lasts[key]) for key, value in next_obs.items()}
     first = next_obs[:1] if last is None else last[None]
     return np.concatenate([first, next_obs[:-1]])
 
@@ -542,31 +548,37 @@ class STLRolloutBuffer(RolloutBuffer):
             infos: SB3's per-env info dicts, for the signal map's functions.
         """
         if len(self._recorded) != self.pos:
-            raise RuntimeError(
+            raise CallOrderError(
                 f"STLRolloutBuffer recorded {len(self._recorded)} steps but holds {self.pos}: "
                 "call record() once per step, before add() (STLRolloutCallback does)"
             )
-        self._recorded.append((_per_env(next_obs, self.obs_shape),
-                               np.array(rewards, dtype=np.float32),
-                               terminated, truncated, infos))  # fmt: skip
+        reached = _per_env(next_obs, self.obs_shape)
+        env_rewards = np.array(rewards, dtype=np.float32)
+        self._recorded.append((reached, env_rewards, terminated, truncated, infos))
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: NDArray[Any]) -> None:
         """Reward every step of the rollout in one batch (closing open slices), then SB3's GAE.
 
         Raises:
-            RuntimeError: steps were added without being recorded (no STLRolloutCallback).
+            CallOrderError: steps were added without being recorded (no STLRolloutCallback).
         """
         if len(self._recorded) != self.buffer_size:
-            raise RuntimeError(
+            raise CallOrderError(
                 f"STLRolloutBuffer recorded {len(self._recorded)} of {self.buffer_size} steps: "
                 "pass callback=STLRolloutCallback() to learn()"
             )
-        next_obs, env_rewards, terminated, truncated, infos = (list(column) for column in zip(
-            *self._recorded, strict=True))  # fmt: skip
+        columns = zip(*self._recorded, strict=True)
+        next_obs, env_rewards, terminated, truncated, infos = map(list, columns)
         self.env_rewards = np.stack(env_rewards)
-        self._store(self.recorder.add_steps(
-            _stacked(next_obs), np.stack(terminated), np.stack(truncated), infos,
-            env_rewards=self.env_rewards, payloads=np.arange(self.buffer_size)))  # fmt: skip
+        delivery = self.recorder.add_steps(
+            _stacked(next_obs),
+            np.stack(terminated),
+            np.stack(truncated),
+            infos,
+            env_rewards=self.env_rewards,
+            payloads=np.arange(self.buffer_size),
+        )
+        self._store(delivery)
         self._store(self.recorder.flush())
         # collect_rollouts added gamma * V(terminal_obs) to truncated steps' rewards: keep it.
         self.rewards = self.shaped_rewards + (self.rewards - self.env_rewards)
@@ -593,13 +605,13 @@ class STLRolloutCallback(BaseCallback):
     episode histories (it may reset the environment).
 
     Raises:
-        TypeError: the model's rollout buffer is not an STLRolloutBuffer.
+        UsageError: the model's rollout buffer is not an STLRolloutBuffer.
     """
 
     def _init_callback(self) -> None:
         buffer = getattr(self.model, "rollout_buffer", None)
         if not isinstance(buffer, STLRolloutBuffer):
-            raise TypeError(
+            raise UsageError(
                 "STLRolloutCallback needs a model built with "
                 f"rollout_buffer_class=STLRolloutBuffer, received {type(buffer).__name__}"
             )
