@@ -76,7 +76,7 @@ class SemanticsError(STLError, ValueError):
 
 
 class ShapingError(STLError, ValueError):
-    """A reward shaper, recorder or learner buffer was given an invalid option."""
+    """A reward shaper, recorder, learner buffer or SB3 integration was given an invalid option."""
 
 
 class EnvError(STLError, ValueError):

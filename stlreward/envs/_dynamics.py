@@ -42,6 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.errors import EnvError
+
 __all__ = [
     "STATE_DIM",
     "POSITION",
@@ -86,7 +88,7 @@ class QuadrotorParams:
         gravity: gravitational acceleration [m/s^2].
 
     Raises:
-        ValueError: if a parameter is not a positive finite number.
+        EnvError: if a parameter is not a positive finite number.
 
     Example:
         >>> params = QuadrotorParams(mass=0.5, inertia=(2e-3, 2e-3, 4e-3), arm_length=0.1,
@@ -108,7 +110,7 @@ class QuadrotorParams:
 
     def __post_init__(self) -> None:
         if len(self.inertia) != 3:
-            raise ValueError(f"inertia must have 3 entries (Ixx, Iyy, Izz), got {self.inertia!r}")
+            raise EnvError(f"inertia must have 3 entries (Ixx, Iyy, Izz), got {self.inertia!r}")
         object.__setattr__(self, "inertia", tuple(float(i) for i in self.inertia))
         named = {
             "mass": self.mass,
@@ -125,9 +127,9 @@ class QuadrotorParams:
         }
         for name, value in named.items():
             if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise EnvError(f"{name} must be a positive finite number, got {value!r}")
         if self.hover_rotor_speed >= self.max_rotor_speed:
-            raise ValueError(
+            raise EnvError(
                 f"max_rotor_speed={self.max_rotor_speed!r} cannot lift the mass: hovering needs "
                 f"{self.hover_rotor_speed:.1f} rad/s"
             )

@@ -35,6 +35,7 @@ from stlreward.envs._dynamics import (
     quaternion_to_euler,
     rk4_step,
 )
+from stlreward.errors import EnvError
 
 __all__ = [
     "QuadrotorEnv",
@@ -94,7 +95,7 @@ class TaskOptions:
             speeds as ``rotor_speed / hover_rotor_speed - 1`` (observation of 23 values).
 
     Raises:
-        ValueError: for a scale outside (0, 1], a non-positive bound or a non-finite reward.
+        EnvError: for a scale outside (0, 1], a non-positive bound or a non-finite reward.
     """
 
     action_scale: float | None = None
@@ -106,13 +107,13 @@ class TaskOptions:
     def __post_init__(self) -> None:
         scale = self.action_scale
         if scale is not None and not (math.isfinite(scale) and 0 < scale <= 1):
-            raise ValueError(f"action_scale must be in (0, 1] or None, got {scale!r}")
+            raise EnvError(f"action_scale must be in (0, 1] or None, got {scale!r}")
         for name in ("max_distance", "max_speed"):
             bound = getattr(self, name)
             if bound is not None and not (math.isfinite(bound) and bound > 0):
-                raise ValueError(f"{name} must be a positive finite number or None, got {bound!r}")
+                raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
         if self.terminal_reward is not None and not math.isfinite(self.terminal_reward):
-            raise ValueError(
+            raise EnvError(
                 f"terminal_reward must be finite or None, got {self.terminal_reward!r}"
             )
 
@@ -181,7 +182,7 @@ def _euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, 
 def _box(values: Sequence[float], name: str) -> NDArray[np.float64]:
     array = np.asarray(values, dtype=np.float64)
     if array.shape != (3,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {values!r}")
+        raise EnvError(f"{name} must be 3 finite numbers (x, y, z), got {values!r}")
     return array
 
 
@@ -421,7 +422,7 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
             (:class:`TaskOptions`; the default is the paper's literal task).
 
     Raises:
-        ValueError: for a render mode other than ``None`` or a malformed goal box.
+        EnvError: for a render mode other than ``None`` or a malformed goal box.
 
     Example:
         >>> import gymnasium
@@ -450,12 +451,12 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         task: TaskOptions = TaskOptions(),
     ) -> None:
         if render_mode is not None:
-            raise ValueError(
+            raise EnvError(
                 f"QuadrotorEnv does not render; render_mode must be None, got {render_mode!r}"
             )
         low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
         if np.any(low > high):
-            raise ValueError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+            raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
         self.render_mode = render_mode
         self.observation_space, self.action_space = _single_spaces(low, high, params, task)
         self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high, task)
@@ -504,11 +505,11 @@ def _checked_action(action: Any, shape: tuple[int, ...], name: str) -> NDArray[n
             raise TypeError
         command = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numbers of shape {shape}, got {action!r}") from None
+        raise EnvError(f"{name} must be numbers of shape {shape}, got {action!r}") from None
     if command.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got shape {command.shape}")
+        raise EnvError(f"{name} must have shape {shape}, got shape {command.shape}")
     if not np.isfinite(command).all():
-        raise ValueError(f"{name} must be finite, got {command.tolist()}")
+        raise EnvError(f"{name} must be finite, got {command.tolist()}")
     return command
 
 
@@ -545,7 +546,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
             (:class:`TaskOptions`).
 
     Raises:
-        ValueError: for a non-positive ``num_envs`` or ``max_episode_steps``, an unsupported
+        EnvError: for a non-positive ``num_envs`` or ``max_episode_steps``, an unsupported
             autoreset or render mode, or a malformed goal box.
 
     Example:
@@ -581,30 +582,30 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         task: TaskOptions = TaskOptions(),
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+            raise EnvError(f"num_envs must be a positive integer, got {num_envs!r}")
         if (
             isinstance(max_episode_steps, bool)
             or not isinstance(max_episode_steps, int)
             or max_episode_steps < 1
         ):
-            raise ValueError(
+            raise EnvError(
                 f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
             )
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError as e:
-            raise ValueError(
+            raise EnvError(
                 f"autoreset_mode must be 'NextStep' or 'SameStep', got {autoreset_mode!r}"
             ) from e
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+            raise EnvError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         if render_mode is not None:
-            raise ValueError(
+            raise EnvError(
                 f"QuadrotorVectorEnv does not render; render_mode must be None, got {render_mode!r}"
             )
         low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
         if np.any(low > high):
-            raise ValueError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+            raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
 
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
@@ -652,7 +653,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
             options: unused.
 
         Raises:
-            ValueError: if a list of seeds does not have one entry per sub-env.
+            EnvError: if a list of seeds does not have one entry per sub-env.
         """
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
@@ -661,7 +662,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         else:
             seeds = list(seed)
             if len(seeds) != self.num_envs:
-                raise ValueError(
+                raise EnvError(
                     f"seed must have one entry per sub-env ({self.num_envs}), got {len(seeds)}"
                 )
         for i, single_seed in enumerate(seeds):

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
 from stlreward.envs import QuadrotorVectorEnv
+from stlreward.errors import EnvError
 
 __all__ = ["SB3QuadrotorVecEnv"]
 
@@ -43,7 +44,7 @@ class SB3QuadrotorVecEnv(VecEnv):
 
     def __init__(self, envs: QuadrotorVectorEnv, seed: int) -> None:
         if envs.metadata["autoreset_mode"].value != "SameStep":
-            raise ValueError("SB3QuadrotorVecEnv needs a QuadrotorVectorEnv in SAME_STEP mode")
+            raise EnvError("SB3QuadrotorVecEnv needs a QuadrotorVectorEnv in SAME_STEP mode")
         self.envs, self._seed = envs, seed  # before VecEnv's init, which reads render_mode
         super().__init__(envs.num_envs, envs.single_observation_space, envs.single_action_space)
         self._actions: NDArray[Any] = np.zeros((envs.num_envs, 4), dtype=np.float32)

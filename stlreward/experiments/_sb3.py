@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.callbacks import BaseCallback
 
+from stlreward.experiments.config import ConfigError
 from stlreward.experiments.efficiency import first_step
 from stlreward.experiments.runner import RunContext
 
@@ -90,7 +91,7 @@ class PeriodicEvaluation(BaseCallback):
     ) -> None:
         super().__init__()
         if every < 0:
-            raise ValueError(f"every must be a number of env steps >= 0, received {every}")
+            raise ConfigError(f"every must be a number of env steps >= 0, received {every}")
         self._evaluate, self.every, self.total, self.context = evaluate, every, total, context
         self._next = every
         self.rows: list[dict[str, float]] = []

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from stlreward.experiments.runner import RESULT_FILE, load_record
+from stlreward.experiments.runner import RESULT_FILE, ExperimentError, NoRunsError, load_record
 from stlreward.experiments.stats import MIN_SEEDS, band, mean_ci, moving_average, step_curve
 
 __all__ = [
@@ -132,7 +132,7 @@ def _eval_curves(
     logs = [read_csv(folder / "eval.csv") for folder, _ in runs]
     steps = logs[0]["step"]
     if any(len(log["step"]) != len(steps) for log in logs):
-        raise ValueError("runs of one arm have different evaluation schedules")
+        raise ExperimentError("runs of one arm have different evaluation schedules")
     return steps, np.array([log[key] for log in logs])
 
 
@@ -262,7 +262,7 @@ def write_report(
     """
     arms = load_runs(root, order)
     if not arms:
-        raise FileNotFoundError(f"no finished runs under {root}")
+        raise NoRunsError(f"no finished runs under {root}")
     figure = plot_learning(root / figure_name, arms, steps, panels, title, training=training)
     return figure, results_table(arms, metrics)
 
@@ -282,7 +282,7 @@ def plot_trajectories(
     (star) in one colour per episode. Arms whose runs left no such file are skipped.
 
     Raises:
-        FileNotFoundError: no run of any arm left the file.
+        NoRunsError: no run of any arm left the file (a FileNotFoundError).
     """
     import matplotlib
 
@@ -291,7 +291,7 @@ def plot_trajectories(
 
     found = {arm: runs[0][0] / file for arm, runs in arms.items() if (runs[0][0] / file).exists()}
     if not found:
-        raise FileNotFoundError(f"no run left {file}")
+        raise NoRunsError(f"no run left {file}")
     fig = plt.figure(figsize=(4.6 * len(found), 4.4))
     for index, (arm, data_path) in enumerate(found.items()):
         with np.load(data_path) as data:

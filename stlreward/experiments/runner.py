@@ -75,6 +75,10 @@ class ExperimentError(STLError, RuntimeError):
     """An experiment cannot run as asked (e.g. its folder holds runs of other settings)."""
 
 
+class NoRunsError(ExperimentError, FileNotFoundError):
+    """A folder to report on holds no finished run (a ``FileNotFoundError`` too)."""
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One training run: everything needed to reproduce it.

@@ -66,6 +66,7 @@ from stlreward.experiments.runner import (
     Backend,
     ExperimentError,
     LocalBackend,
+    NoRunsError,
     Record,
     RunSpec,
     load_record,
@@ -547,7 +548,7 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
 
     Raises:
         ExperimentError: ``root`` is not a sweep folder, or a metric is unknown.
-        FileNotFoundError: no run has finished yet.
+        NoRunsError: no run has finished yet (a FileNotFoundError).
     """
     root = Path(root)
     sweep = _saved_sweep(root)
@@ -560,7 +561,7 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
     grid = sweep.grid
     cells = _finished_cells(root, sweep)
     if not cells:
-        raise FileNotFoundError(f"no finished runs under {root}")
+        raise NoRunsError(f"no finished runs under {root}")
     names = _names(list(grid))
     finished = sum(len(runs) for cell in cells for runs in cell.arms.values())
     described = "; ".join(

@@ -34,7 +34,7 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NoReturn
 
-from stlreward.errors import FormulaError, IntervalError
+from stlreward.errors import FormulaError, IntervalError, UsageError
 
 __all__ = [
     "Node",
@@ -255,7 +255,7 @@ class Expr(Node):
         return Component(self, index)
 
     def __bool__(self) -> NoReturn:
-        raise TypeError(
+        raise UsageError(
             f"the expression {self} has no truth value; compare it (e.g. {self} > 0) to make a "
             "predicate, and parenthesise comparisons: (x < 0.5) & (y > 0.1)"
         )
@@ -456,7 +456,7 @@ class Formula(Node):
         return Since(self, _as_formula(other, "since"), Interval.of(interval))
 
     def __bool__(self) -> NoReturn:
-        raise TypeError(
+        raise UsageError(
             f"the formula {self} has no truth value: combine formulas with & | ~ and "
             "parenthesise comparisons, e.g. (x < 0.5) & (y > 0.1); evaluate with "
             "stlreward.robustness"

@@ -22,6 +22,8 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from torch.nn import functional as F
 
+from stlreward.errors import ShapingError
+
 __all__ = ["DoubleDQN", "LossName"]
 
 LossName = Literal["huber", "mse"]
@@ -72,7 +74,7 @@ class DoubleDQN(DQN):
             passed on unchanged.
 
     Raises:
-        ValueError: If ``loss`` is not one of ``"huber"``, ``"mse"``.
+        ShapingError: If ``loss`` is not one of ``"huber"``, ``"mse"``.
 
     Example:
         >>> from stlreward.integrations.sb3.dqn import DoubleDQN
@@ -100,7 +102,7 @@ class DoubleDQN(DQN):
         **kwargs: Any,
     ) -> None:
         if loss not in _LOSSES:
-            raise ValueError(
+            raise ShapingError(
                 f"loss must be one of {', '.join(map(repr, _LOSSES))}; received {loss!r}"
             )
         # Set before DQN.__init__, which may call _setup_model; both are plain attributes so
