@@ -1,7 +1,10 @@
-"""Dependencies point one way: logic -> semantics -> shaping -> integrations -> experiments -> cli.
+"""Dependencies point one way, layer by layer.
 
-The logic knows nothing of evaluation, the semantics nothing of rewards, and importing the
-package imports no RL library.
+    logic -> semantics -> shaping -> integrations -> (envs, learners) -> experiments -> cli
+
+A layer imports only the layers before it (and :mod:`stlreward.errors`); envs and learners stand
+side by side, and the environments import no other layer at all. The logic knows nothing of
+evaluation, the semantics nothing of rewards, and importing the package imports no RL library.
 """
 
 from __future__ import annotations
@@ -14,13 +17,17 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "stlreward"
-ALLOWED = {
-    "logic": {"logic", "errors"},
-    "semantics": {"logic", "semantics", "errors"},
-    "shaping": {"logic", "semantics", "shaping", "errors"},
-    "envs": {"envs", "errors"},
-    "learners": {"logic", "semantics", "shaping", "learners", "errors"},
-}
+ORDER = ("logic", "semantics", "shaping", "integrations", "learners", "experiments", "cli")
+"""The layers in order; each may import those before it (envs are apart, below experiments)."""
+ALLOWED = {layer: {"errors", *ORDER[: i + 1]} for i, layer in enumerate(ORDER)}
+ALLOWED["envs"] = {"envs", "errors"}  # plain Gymnasium environments: no spec, no reward
+ALLOWED["experiments"] |= {"envs"}
+ALLOWED["cli"] |= {"envs"}
+
+
+def test_every_layer_is_covered() -> None:
+    layers = {path.name for path in PACKAGE.iterdir() if (path / "__init__.py").exists()}
+    assert layers == set(ALLOWED)
 
 
 def imported_subpackages(path: Path) -> set[str]:

@@ -1,4 +1,4 @@
-"""Do two experiment folders agree? Per arm and metric, a two-sample test over seeds.
+r"""Do two experiment folders agree? Per arm and metric, a two-sample test over seeds.
 
 Used to check that two implementations of one study (the vectorised learners against the
 Stable-Baselines3 path) give statistically indistinguishable results: for every arm present in
@@ -6,7 +6,7 @@ both folders and every metric, the means over seeds and the two-sided p-values o
 and of the Mann–Whitney U test (SciPy). Runs are matched by arm only: seeds are independent
 samples of each implementation, not paired (the two paths draw different random numbers).
 
-    python -m stlreward.experiments.compare runs/cartpole-vec50k runs/cartpole-sb3 \\
+    python -m stlreward.experiments.compare runs/cartpole-vec50k runs/cartpole-sb3 \
         --metrics length,drift_x
 """
 
