@@ -1,7 +1,8 @@
 """The logic: STL formulas as immutable values, the Python DSL, and the text parser.
 
-Nothing here knows how formulas are evaluated (see :mod:`stlreward.semantics`) or used for
-rewards (see :mod:`stlreward.shaping`).
+Walks over formulas (children, signals, horizon, predicate rewrites) are in
+:mod:`stlreward.logic.traversal`. Nothing here knows how formulas are evaluated (see
+:mod:`stlreward.semantics`) or used for rewards (see :mod:`stlreward.shaping`).
 """
 
 from stlreward.logic.ast import (

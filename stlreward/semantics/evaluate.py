@@ -60,6 +60,14 @@ from stlreward.logic import (
     parse,
 )
 from stlreward.logic.ast import Node
+from stlreward.logic.traversal import (
+    children,
+    horizon,
+    is_scalarising,
+    signals,
+    vector_signals,
+    walk,
+)
 from stlreward.semantics._inputs import prepare_signals
 from stlreward.semantics._windows import reverse_time, sliding_reduce
 from stlreward.semantics.algebra import Algebra, resolve_semantics
@@ -196,8 +204,8 @@ class _Compiler:
         self.formula = formula
         self.algebra = algebra
         self.dt = dt
-        self.vectors = _vector_signals(formula)
-        self.signals: list[str] = []
+        self.vectors = vector_signals(formula)
+        self.signals: tuple[str, ...] = ()
         self.constants: list[float] = []
         self.steps: list[Step] = []
         self.registers: dict[object, int] = {}
@@ -206,10 +214,11 @@ class _Compiler:
 
     def plan(self) -> Plan:
         # Signals and constants sit in the first registers, so no step is spent loading them.
-        _collect_signals(self.formula, self.signals)
+        self.signals = signals(self.formula)
         for name in self.signals:
             self.registers[Signal(name)] = len(self.registers) + 1
-        for constant in _collect_constants(self.formula):
+        constants = (node for node in walk(self.formula) if isinstance(node, Constant))
+        for constant in dict.fromkeys(constants):
             self.registers[constant] = len(self.registers) + 1
             self.constants.append(constant.value)
         self.compile_all()
@@ -220,7 +229,7 @@ class _Compiler:
             formula=self.formula,
             algebra=self.algebra,
             dt=self.dt,
-            signals=tuple(self.signals),
+            signals=self.signals,
             vectors=self.vectors,
             horizon=self.horizons[self.formula],
             _constants=tuple(self.constants),
@@ -241,7 +250,7 @@ class _Compiler:
             if node in self.registers:
                 stack.pop()
                 continue
-            pending = [c for c in node._child_nodes() if c not in self.registers]
+            pending = [c for c in children(node) if c not in self.registers]
             if pending:
                 stack.extend(reversed(pending))
                 continue
@@ -251,7 +260,7 @@ class _Compiler:
                 self.emit(node, self.expr_step(node))
             else:
                 assert isinstance(node, Formula)
-                self.horizons[node] = _horizon(node, self.dt, self.horizons)
+                self.horizons[node] = horizon(node, self.dt, self.horizons)
                 self.emit(node, self.formula_step(node))
 
     # -- formulas ------------------------------------------------------------------------------
@@ -312,7 +321,7 @@ class _Compiler:
         strict = _STRICT[node.op]
         predicate = self.algebra.predicate
         margin = _MARGINS.get(node.op, np.subtract)
-        if not _collect_signals(node, []):  # constants only: broadcast to the signals' shape
+        if not signals(node):  # constants only: broadcast to the signals' shape
             return lambda r: predicate(np.full(r[0], margin(r[a], r[b])), strict)
         if node.op in _MARGINS:
             return lambda r: predicate(margin(r[a], r[b]), strict)
@@ -444,81 +453,14 @@ def _check_finite(values: Any, node: Expr, vector: bool) -> None:
     )
 
 
-def _walk(root: Node) -> list[Node]:
-    """Every node under ``root`` (``root`` included) in pre-order, left to right, iteratively."""
-    out: list[Node] = []
-    stack = [root]
-    while stack:
-        node = stack.pop()
-        out.append(node)
-        stack.extend(reversed(node._child_nodes()))
-    return out
-
-
-def _collect_constants(formula: Formula) -> list[Constant]:
-    return list(dict.fromkeys(node for node in _walk(formula) if isinstance(node, Constant)))
-
-
-def _collect_signals(node: Formula, names: list[str]) -> list[str]:
-    for found in _walk(node):
-        if isinstance(found, Signal) and found.name not in names:
-            names.append(found.name)
-    return names
-
-
-def _vector_signals(formula: Formula) -> frozenset[str]:
-    """Signals used under ``norm`` or ``[i]``; a signal used both ways is an error."""
-    uses: dict[str, set[bool]] = {}
-    stack: list[tuple[Node, bool]] = [(formula, False)]
-    while stack:
-        node, vector_context = stack.pop()
-        if isinstance(node, Signal):
-            uses.setdefault(node.name, set()).add(vector_context)
-        inner = vector_context or _is_scalarising(node)
-        stack.extend((child, inner) for child in node._child_nodes())
-    both = sorted(name for name, kinds in uses.items() if len(kinds) == 2)
-    if both:
-        raise FormulaError(
-            f"signal '{both[0]}' is used both as a vector (under norm() or [i]) and as a scalar "
-            f"in '{formula}'; a predicate compares scalars, such as norm({both[0]}) or a "
-            f"component {both[0]}[i]"
-        )
-    return frozenset(name for name, kinds in uses.items() if True in kinds)
-
-
-def _is_scalarising(node: Node) -> bool:
-    return isinstance(node, Component) or (isinstance(node, Function) and node.name == "norm")
-
-
 def _is_vector(expr: Expr, vectors: frozenset[str], known: Mapping[Expr, bool]) -> bool:
     """Whether ``expr`` is vector-valued; its sub-expressions' answers are in ``known``."""
     if isinstance(expr, Signal):
         return expr.name in vectors
-    if _is_scalarising(expr) or isinstance(expr, Constant):
+    if is_scalarising(expr) or isinstance(expr, Constant):
         return False
     return any(
         _is_vector(child, vectors, known) if isinstance(child, Signal | Constant) else known[child]
-        for child in expr._child_nodes()
+        for child in children(expr)
         if isinstance(child, Expr)
     )
-
-
-def _horizon(formula: Formula, dt: float, known: Mapping[Formula, int | None]) -> int | None:
-    """Steps past t the value at t reads (None: to the end); sub-formulas' are in ``known``."""
-    if isinstance(formula, Predicate | Truth):
-        return 0
-    inner = [known[child] for child in formula.children()]
-    if any(h is None for h in inner):
-        return None
-    reach = [h for h in inner if h is not None]
-    if isinstance(formula, Always | Eventually | Until):
-        _, hi = formula.interval.steps(dt)
-        return None if hi is None else hi + max(reach)
-    if isinstance(formula, Next):
-        return reach[0] + 1
-    if isinstance(formula, Historically | Once | Since):
-        lo, _ = formula.interval.steps(dt)
-        reach[-1] -= lo  # the last operand is read at τ <= t - lo
-    if isinstance(formula, Previous):
-        reach[0] -= 1
-    return max(0, *reach)

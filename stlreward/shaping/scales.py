@@ -27,13 +27,13 @@ Example:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import numbers
 from collections.abc import Mapping
 
 from stlreward.errors import FormulaError
-from stlreward.logic import BinOp, Constant, Expr, Formula, Predicate, Signal
+from stlreward.logic import BinOp, Constant, Expr, Formula, Predicate
+from stlreward.logic.traversal import map_predicates, signals
 
 __all__ = ["scale_predicates"]
 
@@ -53,13 +53,14 @@ def scale_predicates(formula: Formula, scales: Mapping[str, float]) -> Formula:
             not read, or one predicate reads signals with different scales.
     """
     checked = _checked_scales(scales)
-    unknown = sorted(set(checked) - set(_formula_signals(formula)))
+    read = signals(formula)
+    unknown = sorted(set(checked) - set(read))
     if unknown:
-        reads = ", ".join(sorted(_formula_signals(formula)))
+        reads = ", ".join(sorted(read))
         raise FormulaError(
             f"scales name signal {unknown[0]!r}, which the spec does not read (it reads: {reads})"
         )
-    return _rewrite(formula, checked)
+    return map_predicates(formula, lambda predicate: _scaled_predicate(predicate, checked))
 
 
 def _checked_scales(scales: Mapping[str, float]) -> dict[str, float]:
@@ -82,22 +83,8 @@ def _checked_scales(scales: Mapping[str, float]) -> dict[str, float]:
     return checked
 
 
-def _rewrite(node: Formula, scales: dict[str, float]) -> Formula:
-    if isinstance(node, Predicate):
-        return _scaled_predicate(node, scales)
-    changes = {
-        field.name: _rewrite(value, scales)
-        for field in dataclasses.fields(node)  # type: ignore[arg-type]
-        if isinstance(value := getattr(node, field.name), Formula)
-    }
-    if all(changes[name] is getattr(node, name) for name in changes):
-        return node
-    return dataclasses.replace(node, **changes)  # type: ignore[type-var]
-
-
 def _scaled_predicate(node: Predicate, scales: dict[str, float]) -> Predicate:
-    used = {name: scales[name] for name in _expr_signals(node.left) | _expr_signals(node.right)
-            if name in scales}  # fmt: skip
+    used = {name: scales[name] for name in signals(node) if name in scales}
     distinct = set(used.values())
     if not distinct:
         return node
@@ -115,20 +102,3 @@ def _divided(side: Expr, scale: float) -> Expr:
     if isinstance(side, Constant):
         return Constant(side.value / scale)
     return BinOp("/", side, Constant(scale))
-
-
-def _expr_signals(expr: Expr) -> set[str]:
-    if isinstance(expr, Signal):
-        return {expr.name}
-    return {
-        name
-        for field in dataclasses.fields(expr)  # type: ignore[arg-type]
-        if isinstance(child := getattr(expr, field.name), Expr)
-        for name in _expr_signals(child)
-    }
-
-
-def _formula_signals(node: Formula) -> set[str]:
-    if isinstance(node, Predicate):
-        return _expr_signals(node.left) | _expr_signals(node.right)
-    return {name for child in node.children() for name in _formula_signals(child)}

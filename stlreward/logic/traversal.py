@@ -1,0 +1,164 @@
+"""Walking formulas: children, every node, the signals read, the horizon, rewriting predicates.
+
+The one place that knows how a formula's nodes hang together, for the semantics compiler
+(:mod:`stlreward.semantics.evaluate`) and the rewrites of the shaping layer
+(:func:`~stlreward.shaping.scale_predicates`). Every walk is iterative where formulas can be deep.
+
+Example:
+    >>> from stlreward.logic import parse
+    >>> from stlreward.logic.traversal import horizon, map_predicates, signals
+    >>> spec = parse("G(F[0,2](x > 0) & norm(v) < 1)")
+    >>> signals(spec), horizon(spec.arg, dt=1.0)
+    (('x', 'v'), 2)
+    >>> print(map_predicates(spec, lambda p: ~p))
+    always(eventually[0:2](not(x > 0)) and not(norm(v) < 1))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+
+from stlreward.errors import FormulaError
+from stlreward.logic.ast import (
+    Always,
+    Component,
+    Eventually,
+    Formula,
+    Function,
+    Historically,
+    Next,
+    Node,
+    Once,
+    Predicate,
+    Previous,
+    Signal,
+    Since,
+    Truth,
+    Until,
+)
+
+__all__ = ["children", "horizon", "map_predicates", "signals", "vector_signals", "walk"]
+
+
+def children(node: Node) -> tuple[Node, ...]:
+    """The direct sub-nodes of ``node`` (sub-formulas and expressions), left to right."""
+    return tuple(node._child_nodes())
+
+
+def walk(root: Node) -> list[Node]:
+    """Every node under ``root`` (``root`` included) in pre-order, left to right, iteratively."""
+    out: list[Node] = []
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        out.append(node)
+        stack.extend(reversed(node._child_nodes()))
+    return out
+
+
+def signals(root: Node) -> tuple[str, ...]:
+    """The names of the signals ``root`` reads, in the order they first appear."""
+    return tuple(dict.fromkeys(node.name for node in walk(root) if isinstance(node, Signal)))
+
+
+def vector_signals(formula: Formula) -> frozenset[str]:
+    """Signals used under ``norm`` or ``[i]``.
+
+    Raises:
+        FormulaError: a signal is used both as a vector and as a scalar.
+    """
+    uses: dict[str, set[bool]] = {}
+    stack: list[tuple[Node, bool]] = [(formula, False)]
+    while stack:
+        node, vector_context = stack.pop()
+        if isinstance(node, Signal):
+            uses.setdefault(node.name, set()).add(vector_context)
+        inner = vector_context or is_scalarising(node)
+        stack.extend((child, inner) for child in node._child_nodes())
+    both = sorted(name for name, kinds in uses.items() if len(kinds) == 2)
+    if both:
+        raise FormulaError(
+            f"signal '{both[0]}' is used both as a vector (under norm() or [i]) and as a scalar "
+            f"in '{formula}'; a predicate compares scalars, such as norm({both[0]}) or a "
+            f"component {both[0]}[i]"
+        )
+    return frozenset(name for name, kinds in uses.items() if True in kinds)
+
+
+def is_scalarising(node: Node) -> bool:
+    """Whether ``node`` turns a vector into a number (``norm(v)`` or ``v[i]``)."""
+    return isinstance(node, Component) or (isinstance(node, Function) and node.name == "norm")
+
+
+def horizon(
+    formula: Formula, dt: float, known: Mapping[Formula, int | None] | None = None
+) -> int | None:
+    """Steps past t that the value of ``formula`` at t reads (None: to the signal's end).
+
+    Args:
+        formula: any formula.
+        dt: sampling period, in the formula's time units.
+        known: horizons of sub-formulas already computed (the compiler's, children first);
+            only the others are walked.
+    """
+    done = {} if known is None else known
+    found: dict[Formula, int | None] = {}
+    stack = [formula]
+    while stack:
+        node = stack[-1]
+        pending = [c for c in node.children() if c not in done and c not in found]
+        if pending:
+            stack.extend(pending)
+            continue
+        stack.pop()
+        inner = [found[c] if c in found else done[c] for c in node.children()]
+        found[node] = _own_horizon(node, dt, inner)
+    return found[formula]
+
+
+def _own_horizon(formula: Formula, dt: float, inner: list[int | None]) -> int | None:
+    """The horizon of ``formula`` from those of its sub-formulas, ``inner``."""
+    if isinstance(formula, Predicate | Truth):
+        return 0
+    if any(h is None for h in inner):
+        return None
+    reach = [h for h in inner if h is not None]
+    if isinstance(formula, Always | Eventually | Until):
+        _, hi = formula.interval.steps(dt)
+        return None if hi is None else hi + max(reach)
+    if isinstance(formula, Next):
+        return reach[0] + 1
+    if isinstance(formula, Historically | Once | Since):
+        lo, _ = formula.interval.steps(dt)
+        reach[-1] -= lo  # the last operand is read at τ <= t - lo
+    if isinstance(formula, Previous):
+        reach[0] -= 1
+    return max(0, *reach)
+
+
+def map_predicates(formula: Formula, rewrite: Callable[[Predicate], Formula]) -> Formula:
+    """``formula`` with every predicate p replaced by ``rewrite(p)``.
+
+    Sub-formulas that no rewrite changes are kept (the same objects), and a sub-formula shared
+    by several parents is rewritten once.
+    """
+    memo: dict[int, Formula] = {}
+
+    def rebuilt(node: Formula) -> Formula:
+        if id(node) in memo:
+            return memo[id(node)]
+        if isinstance(node, Predicate):
+            new = rewrite(node)
+        else:
+            changes = {
+                field.name: rebuilt(value)
+                for field in dataclasses.fields(node)  # type: ignore[arg-type]
+                if isinstance(value := getattr(node, field.name), Formula)
+            }
+            unchanged = all(changes[name] is getattr(node, name) for name in changes)
+            new = node if unchanged else dataclasses.replace(node, **changes)  # type: ignore[type-var]
+        memo[id(node)] = new
+        return new
+
+    return rebuilt(formula)
