@@ -37,9 +37,18 @@ def _dqn(shaped: bool, seed: int) -> tuple[BaseAlgorithm, dict[str, Any]]:
     if shaped:
         shaping = dict(shaper=sr.BHNR(SPEC, dt=0.02), signal_map=SIGNALS, partial_length=15)
         kwargs = dict(replay_buffer_class=STLReplayBuffer, replay_buffer_kwargs=shaping)
-    model = DQN("MlpPolicy", "CartPole-v1", gamma=0.95, learning_rate=1e-3, buffer_size=50_000,
-                learning_starts=500, target_update_interval=15 * 4, seed=seed, device="cpu",
-                **kwargs)  # fmt: skip
+    model = DQN(
+        "MlpPolicy",
+        "CartPole-v1",
+        gamma=0.95,
+        learning_rate=1e-3,
+        buffer_size=50_000,
+        learning_starts=500,
+        target_update_interval=15 * 4,
+        seed=seed,
+        device="cpu",
+        **kwargs,
+    )
     return model, {}
 
 
@@ -51,13 +60,27 @@ def _ppo(shaped: bool, seed: int, n_envs: int) -> tuple[BaseAlgorithm, dict[str,
         kwargs = dict(rollout_buffer_class=STLRolloutBuffer, rollout_buffer_kwargs=shaping)
         learn = {"callback": STLRolloutCallback()}
     env = make_vec_env("CartPole-v1", n_envs=n_envs, seed=seed)
-    model = PPO("MlpPolicy", env, n_steps=100, batch_size=32, n_epochs=4, gamma=0.95,
-                learning_rate=1e-3, seed=seed, device="cpu", **kwargs)  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=100,
+        batch_size=32,
+        n_epochs=4,
+        gamma=0.95,
+        learning_rate=1e-3,
+        seed=seed,
+        device="cpu",
+        **kwargs,
+    )
     return model, learn
 
 
-def _throughput(make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]], shaped: bool,
-                steps: int, seed: int) -> tuple[float, float]:  # fmt: skip
+def _throughput(
+    make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]],
+    shaped: bool,
+    steps: int,
+    seed: int,
+) -> tuple[float, float]:
     """Steps per second of wall-clock time and of this process's CPU time."""
     model, learn = make(shaped, seed)
     wall, cpu = time.perf_counter(), time.process_time()
@@ -66,8 +89,12 @@ def _throughput(make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]
     return model.num_timesteps / wall, model.num_timesteps / cpu
 
 
-def compare(name: str, make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]],
-            steps: int, repeats: int) -> None:  # fmt: skip
+def compare(
+    name: str,
+    make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str, Any]]],
+    steps: int,
+    repeats: int,
+) -> None:
     runs: dict[bool, list[tuple[float, float]]] = {False: [], True: []}
     for repeat in range(repeats):
         order = (False, True) if repeat % 2 == 0 else (True, False)
@@ -76,10 +103,12 @@ def compare(name: str, make: Callable[[bool, int], tuple[BaseAlgorithm, dict[str
     for clock, column in (("wall", 0), ("CPU", 1)):
         env = statistics.median(run[column] for run in runs[False])
         bhnr = statistics.median(run[column] for run in runs[True])
-        print(f"{name:4} {clock:4} env reward {env:7.0f} steps/s   BHNR {bhnr:7.0f} steps/s   "
-              f"ratio {bhnr / env:.3f}   (medians of {repeats}; env "
-              f"{[round(run[column]) for run in runs[False]]}, BHNR "
-              f"{[round(run[column]) for run in runs[True]]})")  # fmt: skip
+        print(
+            f"{name:4} {clock:4} env reward {env:7.0f} steps/s   BHNR {bhnr:7.0f} steps/s   "
+            f"ratio {bhnr / env:.3f}   (medians of {repeats}; env "
+            f"{[round(run[column]) for run in runs[False]]}, BHNR "
+            f"{[round(run[column]) for run in runs[True]]})"
+        )
 
 
 def main() -> None:
@@ -96,8 +125,12 @@ def main() -> None:
     if args.dqn_steps > 0:
         compare("DQN", _dqn, args.dqn_steps, args.repeats)
     if args.ppo_steps > 0:
-        compare("PPO", lambda shaped, seed: _ppo(shaped, seed, args.ppo_envs), args.ppo_steps,
-                args.repeats)  # fmt: skip
+        compare(
+            "PPO",
+            lambda shaped, seed: _ppo(shaped, seed, args.ppo_envs),
+            args.ppo_steps,
+            args.repeats,
+        )
 
 
 if __name__ == "__main__":

@@ -75,20 +75,31 @@ SETTINGS = PPOSettings(
 
 def sb3_seconds(seed: int, steps: int) -> float:
     """Seconds of ``learn(steps)`` of the SB3 path for one seed (construction not timed)."""
-    envs = make_vec_env(ENV_ID, n_envs=LEARNER.n_envs, seed=seed,
-                        env_kwargs={"render_mode": None})  # fmt: skip
+    envs = make_vec_env(ENV_ID, n_envs=LEARNER.n_envs, seed=seed, env_kwargs={"render_mode": None})
     model = PPO(
-        "MlpPolicy", envs, gamma=LEARNER.gamma, learning_rate=LEARNER.learning_rate,
-        vf_coef=LEARNER.vf_coef, ent_coef=LEARNER.ent_coef, max_grad_norm=LEARNER.max_grad_norm,
-        n_steps=LEARNER.n_steps, batch_size=LEARNER.batch_size, clip_range=LEARNER.clip_range,
-        n_epochs=LEARNER.n_epochs, gae_lambda=LEARNER.gae_lambda,
+        "MlpPolicy",
+        envs,
+        gamma=LEARNER.gamma,
+        learning_rate=LEARNER.learning_rate,
+        vf_coef=LEARNER.vf_coef,
+        ent_coef=LEARNER.ent_coef,
+        max_grad_norm=LEARNER.max_grad_norm,
+        n_steps=LEARNER.n_steps,
+        batch_size=LEARNER.batch_size,
+        clip_range=LEARNER.clip_range,
+        n_epochs=LEARNER.n_epochs,
+        gae_lambda=LEARNER.gae_lambda,
         policy_kwargs={"net_arch": list(LEARNER.net_arch)},
         rollout_buffer_class=STLRolloutBuffer,
-        rollout_buffer_kwargs={"shaper": arms.make_shaper("bhnr", SHAPING, DT),
-                               "signal_map": SIGNALS,
-                               "partial_length": SHAPING.partial_length},
-        seed=seed, device="cpu", verbose=0,
-    )  # fmt: skip
+        rollout_buffer_kwargs={
+            "shaper": arms.make_shaper("bhnr", SHAPING, DT),
+            "signal_map": SIGNALS,
+            "partial_length": SHAPING.partial_length,
+        },
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
     start = time.perf_counter()
     model.learn(steps, callback=STLRolloutCallback())
     return time.perf_counter() - start
@@ -107,9 +118,15 @@ def vectorised_seconds(agents: int, steps: int) -> float:
 
     start = time.perf_counter()
     trainer = train_ppo_batch(
-        list(range(agents)), make_env, arms.make_shaper("bhnr", SHAPING, DT), SETTINGS, steps,
-        signal_map=SIGNALS, partial_length=SHAPING.partial_length, callback=first_step,
-    )  # fmt: skip
+        list(range(agents)),
+        make_env,
+        arms.make_shaper("bhnr", SHAPING, DT),
+        SETTINGS,
+        steps,
+        signal_map=SIGNALS,
+        partial_length=SHAPING.partial_length,
+        callback=first_step,
+    )
     assert trainer.num_timesteps >= steps
     return time.perf_counter() - (built[0] if built else start)
 
@@ -117,8 +134,12 @@ def vectorised_seconds(agents: int, steps: int) -> float:
 def peak_rss_mib(path: str, agents: int) -> float:
     """Peak RSS of a fresh process training ``agents`` agents (or one SB3 PPO) two rollouts."""
     steps = 2 * LEARNER.n_envs * LEARNER.n_steps
-    out = subprocess.run([sys.executable, __file__, "--child", path, str(agents), str(steps)],
-                         check=True, capture_output=True, text=True).stdout  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", path, str(agents), str(steps)],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     return float(out.split()[-1])
 
 
@@ -147,9 +168,11 @@ def main() -> None:
     rollout = LEARNER.n_envs * LEARNER.n_steps
     steps = 3 * rollout if args.quick else args.steps
     sb3_runs = 1 if args.quick else args.sb3_seeds
-    print(f"quadrotor PPO, bhnr arm, Table II: {LEARNER.n_envs} envs x {LEARNER.n_steps} steps, "
-          f"minibatch {LEARNER.batch_size}, {LEARNER.n_epochs} epochs; {steps} env steps "
-          "per agent")  # fmt: skip
+    print(
+        f"quadrotor PPO, bhnr arm, Table II: {LEARNER.n_envs} envs x {LEARNER.n_steps} steps, "
+        f"minibatch {LEARNER.batch_size}, {LEARNER.n_epochs} epochs; {steps} env steps "
+        "per agent"
+    )
     sb3_time = sum(sb3_seconds(seed, steps) for seed in range(sb3_runs))
     sb3_rate = sb3_runs * steps / sb3_time
     print(f"SB3 path ({sb3_runs} seeds, one after another): {sb3_rate:,.0f} env steps/s")

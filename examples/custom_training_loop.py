@@ -31,9 +31,12 @@ def main() -> None:
     # step 0, so ending an episode never beats going on.
     shaper = sr.BHNR(SPEC, semantics="filtering", dt=0.02)
     recorder = PartialSignalRecorder(
-        shaper, {"x": 0, "x_dot": 1, "theta": 2}, args.num_envs,
-        partial_length=args.partial_length, sliding=args.sliding,
-    )  # fmt: skip
+        shaper,
+        {"x": 0, "x_dot": 1, "theta": 2},
+        args.num_envs,
+        partial_length=args.partial_length,
+        sliding=args.sliding,
+    )
     rng = np.random.default_rng(0)
     replay: list[tuple] = []  # (obs, action, reward, next_obs, terminated, truncated)
 
@@ -43,13 +46,21 @@ def main() -> None:
     resetting = np.zeros(args.num_envs, dtype=bool)
     for _ in range(args.steps):
         # a pole-balancing heuristic with 20 % random actions
-        action = np.where(rng.random(args.num_envs) < 0.2, rng.integers(0, 2, args.num_envs),
-                          (obs[:, 2] + 0.3 * obs[:, 3] > 0).astype(np.int64))  # fmt: skip
+        action = np.where(
+            rng.random(args.num_envs) < 0.2,
+            rng.integers(0, 2, args.num_envs),
+            (obs[:, 2] + 0.3 * obs[:, 3] > 0).astype(np.int64),
+        )
         next_obs, _, terminated, truncated, info = envs.step(action)
         # next_obs is the state each action reached; at an episode's end, the terminal state.
-        delivery = recorder.add(next_obs, terminated, truncated, info,
-                                payloads=list(zip(obs, action, next_obs, strict=True)),
-                                active=~resetting)  # fmt: skip
+        delivery = recorder.add(
+            next_obs,
+            terminated,
+            truncated,
+            info,
+            payloads=list(zip(obs, action, next_obs, strict=True)),
+            active=~resetting,
+        )
         for step in delivery:
             o, a, o2 = step.payload
             replay.append((o, a, step.reward, o2, step.terminated, step.truncated))
@@ -57,9 +68,11 @@ def main() -> None:
     envs.close()
 
     rewards = np.array([t[2] for t in replay])
-    print(f"{len(replay)} transitions delivered, {int(recorder.pending.sum())} still pending "
-          f"(open partial signals); BHNR rewards in [{rewards.min():.3f}, {rewards.max():.3f}], "
-          f"mean {rewards.mean():.3f}")  # fmt: skip
+    print(
+        f"{len(replay)} transitions delivered, {int(recorder.pending.sum())} still pending "
+        f"(open partial signals); BHNR rewards in [{rewards.min():.3f}, {rewards.max():.3f}], "
+        f"mean {rewards.mean():.3f}"
+    )
 
 
 if __name__ == "__main__":

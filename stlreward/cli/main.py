@@ -62,8 +62,9 @@ def _robustness_command(args: argparse.Namespace) -> int:
         from stlreward.cli.plotting import plot_robustness
 
         label = semantics if isinstance(semantics, str) else semantics.name
-        plot_robustness(args.plot, trace.signals, [(f"ρ ({label})", rho)], dt, args.spec,
-                        time=trace.time)  # fmt: skip
+        plot_robustness(
+            args.plot, trace.signals, [(f"ρ ({label})", rho)], dt, args.spec, time=trace.time
+        )
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 

@@ -113,9 +113,7 @@ class TaskOptions:
             if bound is not None and not (math.isfinite(bound) and bound > 0):
                 raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
         if self.terminal_reward is not None and not math.isfinite(self.terminal_reward):
-            raise EnvError(
-                f"terminal_reward must be finite or None, got {self.terminal_reward!r}"
-            )
+            raise EnvError(f"terminal_reward must be finite or None, got {self.terminal_reward!r}")
 
     @property
     def obs_dim(self) -> int:

@@ -136,8 +136,9 @@ def _checked_value(hint: Any, value: Any, where: str) -> Any:
     if hint is float and not math.isfinite(value):
         raise ConfigError(f"{where} must be a finite number, received {value!r}")
     if hint is int and value < 0:
-        raise ConfigError(f"{where} is a count, a size or a seed: it cannot be negative, "
-                          f"received {value!r}")  # fmt: skip
+        raise ConfigError(
+            f"{where} is a count, a size or a seed: it cannot be negative, received {value!r}"
+        )
     return value
 
 

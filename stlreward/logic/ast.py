@@ -78,13 +78,44 @@ COMPARISON_OPS = ("<", "<=", ">", ">=", "==", "!==")
 FUNCTIONS = ("abs", "sqrt", "exp", "norm")
 #: Words of the formula syntax; none of them can name a signal (the text could not say which
 #: is meant). rtamt 0.4.10 reserves the same words, except ``norm``, ``true`` and ``false``.
-KEYWORDS = frozenset({
-    "not", "and", "or", "implies", "iff", "xor",
-    "always", "G", "eventually", "F", "until", "U", "unless", "W",
-    "historically", "H", "once", "O", "since", "S",
-    "next", "X", "s_next", "sX", "prev", "Y", "s_prev", "sY", "rise", "fall",
-    "true", "false", "pow", *FUNCTIONS,
-})  # fmt: skip
+KEYWORDS = frozenset(
+    {
+        "not",
+        "and",
+        "or",
+        "implies",
+        "iff",
+        "xor",
+        "always",
+        "G",
+        "eventually",
+        "F",
+        "until",
+        "U",
+        "unless",
+        "W",
+        "historically",
+        "H",
+        "once",
+        "O",
+        "since",
+        "S",
+        "next",
+        "X",
+        "s_next",
+        "sX",
+        "prev",
+        "Y",
+        "s_prev",
+        "sY",
+        "rise",
+        "fall",
+        "true",
+        "false",
+        "pow",
+        *FUNCTIONS,
+    }
+)
 
 
 def format_number(value: float) -> str:

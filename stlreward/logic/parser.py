@@ -91,15 +91,26 @@ _TIME_UNITS = {"s": 1.0, "ms": 1e3, "us": 1e6, "ns": 1e9}
 _Build = Callable[[Formula, Interval], Formula]
 # Prefix temporal operators that take an interval.
 _PREFIX_TEMPORAL: dict[str, _Build] = {
-    "always": Always, "G": Always, "eventually": Eventually, "F": Eventually,
-    "historically": Historically, "H": Historically, "once": Once, "O": Once,
-}  # fmt: skip
+    "always": Always,
+    "G": Always,
+    "eventually": Eventually,
+    "F": Eventually,
+    "historically": Historically,
+    "H": Historically,
+    "once": Once,
+    "O": Once,
+}
 # Prefix operators of one step: (node type, strong).
 _PREFIX_STEP: dict[str, tuple[type[Next] | type[Previous], bool]] = {
-    "next": (Next, False), "X": (Next, False), "s_next": (Next, True), "sX": (Next, True),
-    "prev": (Previous, False), "Y": (Previous, False),
-    "s_prev": (Previous, True), "sY": (Previous, True),
-}  # fmt: skip
+    "next": (Next, False),
+    "X": (Next, False),
+    "s_next": (Next, True),
+    "sX": (Next, True),
+    "prev": (Previous, False),
+    "Y": (Previous, False),
+    "s_prev": (Previous, True),
+    "sY": (Previous, True),
+}
 _EXPR_FUNCTIONS = {"abs", "sqrt", "exp", "norm"}
 _FORMULA_FUNCTIONS: dict[str, type[Rise] | type[Fall]] = {"rise": Rise, "fall": Fall}
 _UNSUPPORTED = {
@@ -111,24 +122,45 @@ _UNSUPPORTED["W"] = _UNSUPPORTED["unless"]
 # Binding powers: a larger number binds tighter.
 _INFIX = {
     "xor": 1,
-    "iff": 2, "<->": 2,
-    "implies": 3, "->": 3,
-    "or": 4, "|": 4,
-    "and": 5, "&": 5,
-    "since": 6, "S": 6,
-    "until": 7, "U": 7,
-    "<": 9, "<=": 9, ">": 9, ">=": 9, "==": 9, "!==": 9, "!=": 9,
-    "+": 10, "-": 10,
-    "*": 11, "/": 11,
+    "iff": 2,
+    "<->": 2,
+    "implies": 3,
+    "->": 3,
+    "or": 4,
+    "|": 4,
+    "and": 5,
+    "&": 5,
+    "since": 6,
+    "S": 6,
+    "until": 7,
+    "U": 7,
+    "<": 9,
+    "<=": 9,
+    ">": 9,
+    ">=": 9,
+    "==": 9,
+    "!==": 9,
+    "!=": 9,
+    "+": 10,
+    "-": 10,
+    "*": 11,
+    "/": 11,
     "[": 13,
-}  # fmt: skip
+}
 _PREFIX_OPERAND_BP = 8  # the operand of not/always/prev/...: tighter than until
 _COMPARISON_BP = 9
 _UNARY_MINUS_BP = 12
 _CONNECTIVES: dict[str, type[And] | type[Or] | type[Implies] | type[Iff] | type[Xor]] = {
-    "xor": Xor, "iff": Iff, "<->": Iff, "implies": Implies, "->": Implies,
-    "or": Or, "|": Or, "and": And, "&": And,
-}  # fmt: skip
+    "xor": Xor,
+    "iff": Iff,
+    "<->": Iff,
+    "implies": Implies,
+    "->": Implies,
+    "or": Or,
+    "|": Or,
+    "and": And,
+    "&": And,
+}
 _BINARY_TEMPORAL = {"until": Until, "U": Until, "since": Since, "S": Since}
 # rtamt 0.4.10 binds the second operator tighter than the first: `a - b + c` is `a - (b + c)`.
 _RTAMT_REGROUPS = {("-", "+"), ("/", "*")}

@@ -34,9 +34,26 @@ from stlreward.logic.ast import (
 )
 
 __all__ = [
-    "signal", "signals", "G", "F", "U", "always", "eventually", "until", "norm",
-    "H", "O", "S", "historically", "once", "since", "next_step", "previous", "rise", "fall",
-]  # fmt: skip
+    "signal",
+    "signals",
+    "G",
+    "F",
+    "U",
+    "always",
+    "eventually",
+    "until",
+    "norm",
+    "H",
+    "O",
+    "S",
+    "historically",
+    "once",
+    "since",
+    "next_step",
+    "previous",
+    "rise",
+    "fall",
+]
 FormulaLike = Formula | Expr
 
 IntervalLike = tuple[float, float] | Interval | None

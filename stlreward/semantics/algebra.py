@@ -435,9 +435,14 @@ class _Classical(Algebra):
 
     def __init__(self) -> None:
         super().__init__(
-            np.maximum, np.minimum, math.inf, -math.inf, np.negative, distributive=True,
+            np.maximum,
+            np.minimum,
+            math.inf,
+            -math.inf,
+            np.negative,
+            distributive=True,
             name="classical",
-        )  # fmt: skip
+        )
 
     def equivalence(self, left: Array, right: Array) -> Array:
         return -self.exclusive_or(left, right)

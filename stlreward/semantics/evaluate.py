@@ -302,8 +302,12 @@ class _Compiler:
         alg = self.algebra
         lo, hi = _steps_of(node.interval, self.dt, node)
         future = "always" if isinstance(node, Always | Historically) else "eventually"
-        name = {Always: "always", Eventually: "eventually", Historically: "historically",
-                Once: "once"}[type(node)]  # fmt: skip
+        name = {
+            Always: "always",
+            Eventually: "eventually",
+            Historically: "historically",
+            Once: "once",
+        }[type(node)]
         op, identity = (alg.otimes, alg.top) if future == "always" else (alg.oplus, alg.bottom)
         if _inherits(alg, name) and _inherits(alg, future) and isinstance(op, np.ufunc):
             if node.past:
@@ -349,8 +353,13 @@ class _Compiler:
         a, b = self.registers[node.left], self.registers[node.right]
         # float_power rounds as C's pow (and so rtamt's math.pow); np.power's SIMD loop can
         # differ in the last bit.
-        ufunc = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide,
-                 "pow": np.float_power}[node.op]  # fmt: skip
+        ufunc = {
+            "+": np.add,
+            "-": np.subtract,
+            "*": np.multiply,
+            "/": np.divide,
+            "pow": np.float_power,
+        }[node.op]
         vector = self.is_vector(node)
         checked = node.op in ("/", "pow")
 

@@ -113,9 +113,11 @@ class SignalMap:
             )
 
     def __call__(
-        self, obs: ArrayLike | Mapping[str, ArrayLike], info: Any = None,
+        self,
+        obs: ArrayLike | Mapping[str, ArrayLike],
+        info: Any = None,
         names: Iterable[str] | None = None,
-    ) -> dict[str, NDArray[np.float64]]:  # fmt: skip
+    ) -> dict[str, NDArray[np.float64]]:
         """The signals of a batch of observations.
 
         Args:

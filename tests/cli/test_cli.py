@@ -199,11 +199,28 @@ def test_the_plot_time_axis_is_the_time_column(tmp_path: Path, monkeypatch) -> N
     from matplotlib.figure import Figure
 
     drawn = []
-    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: drawn.append(
-        [line.get_xdata().tolist() for axis in fig.axes for line in axis.lines[:1]]))  # fmt: skip
+    monkeypatch.setattr(
+        Figure,
+        "savefig",
+        lambda fig, *a, **k: drawn.append(
+            [line.get_xdata().tolist() for axis in fig.axes for line in axis.lines[:1]]
+        ),
+    )
     path = write_csv(tmp_path / "t.csv", ["time", "x"], [[10.0, 0.0], [10.5, 1.0], [11.0, 0.0]])
-    assert main(["robustness", "x < 2", str(path), "--plot", str(tmp_path / "p.png"),
-                 "-o", str(tmp_path / "o.csv")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "robustness",
+                "x < 2",
+                str(path),
+                "--plot",
+                str(tmp_path / "p.png"),
+                "-o",
+                str(tmp_path / "o.csv"),
+            ]
+        )
+        == 0
+    )
     signals_axis, robustness_axis = drawn[0][0], drawn[0][1]
     assert signals_axis == [10.0, 10.5, 11.0]
     assert robustness_axis == [10.0, 10.5, 11.0]

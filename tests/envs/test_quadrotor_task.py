@@ -23,9 +23,12 @@ from .utils import SEED
 
 HOVER = CRAZYFLIE_2.hover_rotor_speed
 DESIGN = TaskOptions(
-    action_scale=0.3, max_distance=2.0, max_speed=5.0, terminal_reward=-3.0,
+    action_scale=0.3,
+    max_distance=2.0,
+    max_speed=5.0,
+    terminal_reward=-3.0,
     extended_observation=True,
-)  # fmt: skip
+)
 
 
 def settle_rotors(env: QuadrotorEnv, action: np.ndarray, steps: int = 200) -> np.ndarray:

@@ -19,19 +19,22 @@ from stlreward.experiments.config import from_mapping
 from stlreward.experiments.quadrotor import QuadrotorConfig
 from tests.fuzz.utils import FUZZ, SMALL_FUZZ, outcome, refused
 
-names = st.sampled_from(["x", "y", "time", "t", "pos[0]", "pos[1]", "pos[3]", "", " x", "x y",
-                         "é", "1a", "x"])  # fmt: skip
-cells = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
-                  st.sampled_from(["", "nan", "inf", "-inf", "1e400", "0x1", "1,5", "abc", " 2 ",
-                                   "\x00", "１"]))  # fmt: skip
+names = st.sampled_from(
+    ["x", "y", "time", "t", "pos[0]", "pos[1]", "pos[3]", "", " x", "x y", "é", "1a", "x"]
+)
+cells = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.sampled_from(["", "nan", "inf", "-inf", "1e400", "0x1", "1,5", "abc", " 2 ", "\x00", "１"]),
+)
 
 
 @st.composite
 def csv_bytes(draw: st.DrawFn) -> bytes:
     header = draw(st.lists(names, min_size=1, max_size=4))
     width = len(header)
-    rows = draw(st.lists(st.lists(cells, min_size=max(width - 1, 0), max_size=width + 1),
-                         max_size=5))  # fmt: skip
+    rows = draw(
+        st.lists(st.lists(cells, min_size=max(width - 1, 0), max_size=width + 1), max_size=5)
+    )
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(header)
@@ -97,10 +100,19 @@ values = st.one_of(
     st.lists(st.integers(-5, 64), max_size=3),
     st.dictionaries(st.sampled_from(["gamma", "x"]), st.integers(), max_size=1),
 )
-sections = {"learner": ["gamma", "learning_rate", "buffer_size", "net_arch", "batch_size",
-                        "n_steps", "lerning_rate"],
-            "shaping": ["spec", "semantics", "partial_length", "terminal_reward", "scale"],
-            "evaluation": ["episodes", "every", "seed"]}  # fmt: skip
+sections = {
+    "learner": [
+        "gamma",
+        "learning_rate",
+        "buffer_size",
+        "net_arch",
+        "batch_size",
+        "n_steps",
+        "lerning_rate",
+    ],
+    "shaping": ["spec", "semantics", "partial_length", "terminal_reward", "scale"],
+    "evaluation": ["episodes", "every", "seed"],
+}
 
 
 @st.composite

@@ -21,7 +21,7 @@ actions = st.one_of(
         st.one_of(st.floats(-2, 2), st.sampled_from([np.nan, np.inf, -np.inf, 1e308])),
         min_size=0,
         max_size=6,
-    ).map(np.array),  # fmt: skip
+    ).map(np.array),
     st.sampled_from(
         [
             np.zeros((1, 4)),
@@ -89,11 +89,13 @@ def streams(draw: st.DrawFn) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     values = draw(st.lists(st.floats(-2, 2), min_size=steps + 1, max_size=steps + 1))
     obs = np.zeros((steps + 1, n_envs, 3), dtype=np.float32)
     obs[:, :, 0] = np.array(values)[:, None] + np.arange(n_envs)
-    unread = draw(st.lists(st.sampled_from([np.nan, np.inf, 1.0]), min_size=steps + 1,
-                           max_size=steps + 1))  # fmt: skip
+    unread = draw(
+        st.lists(st.sampled_from([np.nan, np.inf, 1.0]), min_size=steps + 1, max_size=steps + 1)
+    )
     obs[:, :, 1:] = np.array(unread)[:, None, None]
-    ends = np.array(draw(st.lists(st.sampled_from([0, 0, 0, 0, 1, 2]), min_size=steps,
-                                  max_size=steps)))  # fmt: skip
+    ends = np.array(
+        draw(st.lists(st.sampled_from([0, 0, 0, 0, 1, 2]), min_size=steps, max_size=steps))
+    )
     return n_envs, obs, ends == 1, ends == 2
 
 
@@ -103,21 +105,36 @@ def test_nan_in_unread_entries_changes_no_reward(stream, partial_length, sliding
     n_envs, obs, terminated, truncated = stream
     shaper = sr.BHNR("G(x < 1)", "classical", terminal_reward=None)
     space = spaces.Box(-np.inf, np.inf, (3,))
-    buffer = STLReplayBuffer(64 * n_envs, space, spaces.Discrete(2), n_envs=n_envs, shaper=shaper,
-                             signal_map={"x": 0}, partial_length=partial_length,
-                             sliding=sliding)  # fmt: skip
-    oracle = PartialSignalRecorder(shaper, {"x": 0}, n_envs, partial_length=partial_length,
-                                   sliding=sliding)  # fmt: skip
+    buffer = STLReplayBuffer(
+        64 * n_envs,
+        space,
+        spaces.Discrete(2),
+        n_envs=n_envs,
+        shaper=shaper,
+        signal_map={"x": 0},
+        partial_length=partial_length,
+        sliding=sliding,
+    )
+    oracle = PartialSignalRecorder(
+        shaper, {"x": 0}, n_envs, partial_length=partial_length, sliding=sliding
+    )
     expected = np.full((len(terminated), n_envs), np.nan)
     for t in range(len(terminated)):
         done = terminated[t] | truncated[t]
         infos = [{"TimeLimit.truncated": True} if truncated[t] else {}] * n_envs
         # After an episode's end the env resets; the next step starts from the reset obs,
         # which is this step's next obs in this synthetic stream (SB3 stores the terminal one).
-        buffer.add(obs[t], obs[t + 1], np.zeros((n_envs, 1)), np.zeros(n_envs),
-                   np.full(n_envs, done), infos)  # fmt: skip
-        for step in oracle.add(obs[t + 1], np.full(n_envs, terminated[t]),
-                               np.full(n_envs, truncated[t])):  # fmt: skip
+        buffer.add(
+            obs[t],
+            obs[t + 1],
+            np.zeros((n_envs, 1)),
+            np.zeros(n_envs),
+            np.full(n_envs, done),
+            infos,
+        )
+        for step in oracle.add(
+            obs[t + 1], np.full(n_envs, terminated[t]), np.full(n_envs, truncated[t])
+        ):
             expected[step.payload, step.env] = step.reward
     buffer.update_rewards()
     steps = len(terminated)

@@ -20,12 +20,33 @@ T = 6
 def arrays(draw: st.DrawFn) -> object:
     """Arrays of every dtype NumPy may be handed, some shapes right, some not, NaN and inf."""
     shape = draw(st.sampled_from([(), (0,), (T,), (T, 1), (T, 2), (2, T), (1, T, 2), (3,)]))
-    kind = draw(st.sampled_from(["float", "float32", "int", "bool", "complex", "object", "str",
-                                 "list", "none", "scalar"]))  # fmt: skip
+    kind = draw(
+        st.sampled_from(
+            [
+                "float",
+                "float32",
+                "int",
+                "bool",
+                "complex",
+                "object",
+                "str",
+                "list",
+                "none",
+                "scalar",
+            ]
+        )
+    )
     size = int(np.prod(shape))
-    values = np.array(draw(st.lists(
-        st.one_of(st.floats(-3, 3), st.sampled_from([np.nan, np.inf, -np.inf, 1e308])),
-        min_size=size, max_size=size)), dtype=np.float64).reshape(shape)  # fmt: skip
+    values = np.array(
+        draw(
+            st.lists(
+                st.one_of(st.floats(-3, 3), st.sampled_from([np.nan, np.inf, -np.inf, 1e308])),
+                min_size=size,
+                max_size=size,
+            )
+        ),
+        dtype=np.float64,
+    ).reshape(shape)
     with np.errstate(all="ignore"):  # the casts themselves overflow: that is the point
         return _as_kind(draw, values, kind)
 
@@ -58,7 +79,7 @@ signal_dicts = st.one_of(
     st.dictionaries(st.sampled_from(["a", "b", "v", "extra"]), arrays(), max_size=4),
     st.builds(
         lambda name, value: {**GOOD, name: value}, st.sampled_from(["a", "b", "v"]), arrays()
-    ),  # fmt: skip
+    ),
 )
 
 
@@ -95,7 +116,7 @@ sources = st.one_of(
             (),
             [],
         ]
-    ),  # fmt: skip
+    ),
     st.sampled_from(
         [
             lambda obs, info: np.zeros(3),
@@ -133,18 +154,35 @@ def _boom(*args):
 
 
 OPERATORS = {
-    "binary": [np.maximum, lambda a, b: np.maximum(a, b), _boom, lambda a, b: np.zeros(2),
-               lambda a, b: 0.0, lambda a, b: None, lambda a, b: np.nan_to_num(a + b) * 1j,
-               lambda a, b: [a, b], lambda a, b: "s"],
-    "unary": [np.negative, lambda v: -v, _boom, lambda v: v[..., :1], lambda v: list(v),
-              lambda v: v.astype(str)],
-}  # fmt: skip
+    "binary": [
+        np.maximum,
+        lambda a, b: np.maximum(a, b),
+        _boom,
+        lambda a, b: np.zeros(2),
+        lambda a, b: 0.0,
+        lambda a, b: None,
+        lambda a, b: np.nan_to_num(a + b) * 1j,
+        lambda a, b: [a, b],
+        lambda a, b: "s",
+    ],
+    "unary": [
+        np.negative,
+        lambda v: -v,
+        _boom,
+        lambda v: v[..., :1],
+        lambda v: list(v),
+        lambda v: v.astype(str),
+    ],
+}
 
 
 @SMALL_FUZZ
-@given(st.sampled_from(OPERATORS["binary"]), st.sampled_from(OPERATORS["binary"]),
-       st.sampled_from(OPERATORS["unary"]),
-       st.sampled_from(["!(a > 0) | F[0,2](b > 0)", "a > 0 U[0,3] b > 0", "G(a < b)"]))  # fmt: skip
+@given(
+    st.sampled_from(OPERATORS["binary"]),
+    st.sampled_from(OPERATORS["binary"]),
+    st.sampled_from(OPERATORS["unary"]),
+    st.sampled_from(["!(a > 0) | F[0,2](b > 0)", "a > 0 U[0,3] b > 0", "G(a < b)"]),
+)
 def test_random_algebra_operators_evaluate_or_are_refused(oplus, otimes, negate, spec):
     algebra = sr.Algebra(oplus, otimes, np.inf, -np.inf, negate)
     signals = {"a": np.sin(np.arange(7.0)), "b": np.cos(np.arange(7.0))}

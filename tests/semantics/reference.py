@@ -186,8 +186,14 @@ def evaluate(
         return sem.top if phi.value else sem.bottom
     if isinstance(phi, Predicate):
         left, right = _expr(phi.left, trace, t), _expr(phi.right, trace, t)
-        margin = {">": left - right, ">=": left - right, "<": right - left, "<=": right - left,
-                  "==": -abs(left - right), "!==": abs(left - right)}[phi.op]  # fmt: skip
+        margin = {
+            ">": left - right,
+            ">=": left - right,
+            "<": right - left,
+            "<=": right - left,
+            "==": -abs(left - right),
+            "!==": abs(left - right),
+        }[phi.op]
         return sem.atom(margin, phi.op in ("<", ">", "!=="))
     if isinstance(phi, Not):
         return sem.neg(evaluate(phi.arg, trace, sem, t, dt))

@@ -30,8 +30,14 @@ Pair = tuple[float, float]
 
 def _margin(phi: Predicate, trace: Trace, t: int) -> float:
     left, right = _expr(phi.left, trace, t), _expr(phi.right, trace, t)
-    return {">": left - right, ">=": left - right, "<": right - left, "<=": right - left,
-            "==": -abs(left - right), "!==": abs(left - right)}[phi.op]  # fmt: skip
+    return {
+        ">": left - right,
+        ">=": left - right,
+        "<": right - left,
+        "<=": right - left,
+        "==": -abs(left - right),
+        "!==": abs(left - right),
+    }[phi.op]
 
 
 def _window(phi: Always | Eventually | Until, t: int, length: int, dt: float) -> range:

@@ -247,8 +247,11 @@ class Tomorrow(Formula):
 @pytest.mark.parametrize("semantics", ["agm", "cumulative"])
 def test_an_operator_they_do_not_define_is_refused_by_name(semantics: str) -> None:
     phi = sr.G(And(sr.parse("x > 0"), Tomorrow(sr.parse("x > 1"))))
-    with pytest.raises(SemanticsError, match=f"the {semantics} semantics does not define the "
-                       r"Tomorrow operator \(in 'tomorrow\(x > 1\)'\)"):  # fmt: skip
+    with pytest.raises(
+        SemanticsError,
+        match=f"the {semantics} semantics does not define the "
+        r"Tomorrow operator \(in 'tomorrow\(x > 1\)'\)",
+    ):
         sr.compile_formula(phi, semantics)
 
 

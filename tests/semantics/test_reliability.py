@@ -42,8 +42,9 @@ def _boom(*args):
     ],
 )
 def test_an_algebra_operator_that_fails_is_a_semantics_error(options, message):
-    arguments = dict(oplus=np.maximum, otimes=np.minimum, top=np.inf, bottom=-np.inf,
-                     negate=np.negative)  # fmt: skip
+    arguments = dict(
+        oplus=np.maximum, otimes=np.minimum, top=np.inf, bottom=-np.inf, negate=np.negative
+    )
     arguments.update(options)
     algebra = sr.Algebra(**arguments, name="mine")
     signals = {"a": np.linspace(-1, 1, 6), "b": np.linspace(1, -1, 6)}
@@ -52,9 +53,11 @@ def test_an_algebra_operator_that_fails_is_a_semantics_error(options, message):
 
 
 def test_a_checked_elementwise_algebra_matches_the_classical_one():
-    algebra = sr.Algebra(lambda a, b: np.maximum(a, b), lambda a, b: np.minimum(a, b), np.inf,
-                         -np.inf, lambda v: -v)  # fmt: skip
+    algebra = sr.Algebra(
+        lambda a, b: np.maximum(a, b), lambda a, b: np.minimum(a, b), np.inf, -np.inf, lambda v: -v
+    )
     signals = {"a": np.sin(np.arange(9.0)), "b": np.cos(np.arange(9.0))}
     spec = "G[0, 3](a > 0 -> F[1, 2](b > 0.1)) | (a < 0.5 U b > 0)"
-    np.testing.assert_array_equal(sr.robustness(spec, signals, semantics=algebra),
-                                  sr.robustness(spec, signals))  # fmt: skip
+    np.testing.assert_array_equal(
+        sr.robustness(spec, signals, semantics=algebra), sr.robustness(spec, signals)
+    )

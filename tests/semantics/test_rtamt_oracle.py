@@ -62,12 +62,55 @@ def test_classical_equals_rtamt(phi: sr.Formula, trace: dict[str, np.ndarray]) -
     assert_same(sr.robustness(phi, trace), rtamt_robustness(str(phi), trace))
 
 
-_PREFIXES = ["not ", "always ", "eventually[0:2] ", "historically ", "once[1:2] ", "prev ",
-             "next ", "s_prev ", "s_next ", "G ", "H[0:1] ", "O ", "X ", "Y ", "sY "]  # fmt: skip
-_ATOMS = ["a", "b", "c", "a > 0.5", "b <= c", "a + b", "2 * c < a", "rise(a)", "fall(b > 0)",
-          "a !== b", "(a and b)", "-1", "abs(a - c)"]  # fmt: skip
-_INFIXES = ["and", "or", "implies", "->", "iff", "<->", "xor", "until", "until[0:2]", "since",
-            "since[1:3]", "&", "|", "U", "S[0:1]"]  # fmt: skip
+_PREFIXES = [
+    "not ",
+    "always ",
+    "eventually[0:2] ",
+    "historically ",
+    "once[1:2] ",
+    "prev ",
+    "next ",
+    "s_prev ",
+    "s_next ",
+    "G ",
+    "H[0:1] ",
+    "O ",
+    "X ",
+    "Y ",
+    "sY ",
+]
+_ATOMS = [
+    "a",
+    "b",
+    "c",
+    "a > 0.5",
+    "b <= c",
+    "a + b",
+    "2 * c < a",
+    "rise(a)",
+    "fall(b > 0)",
+    "a !== b",
+    "(a and b)",
+    "-1",
+    "abs(a - c)",
+]
+_INFIXES = [
+    "and",
+    "or",
+    "implies",
+    "->",
+    "iff",
+    "<->",
+    "xor",
+    "until",
+    "until[0:2]",
+    "since",
+    "since[1:3]",
+    "&",
+    "|",
+    "U",
+    "S[0:1]",
+]
 
 
 @st.composite

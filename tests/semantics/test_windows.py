@@ -10,8 +10,13 @@ from hypothesis import strategies as st
 import stlreward as sr
 from stlreward.semantics._windows import shift, sliding_fold, sliding_reduce, window_counts
 
-UFUNCS = [(np.maximum, -np.inf), (np.minimum, np.inf), (np.add, 0.0), (np.multiply, 1.0),
-          (np.logaddexp, -np.inf)]  # fmt: skip
+UFUNCS = [
+    (np.maximum, -np.inf),
+    (np.minimum, np.inf),
+    (np.add, 0.0),
+    (np.multiply, 1.0),
+    (np.logaddexp, -np.inf),
+]
 
 
 def naive_reduce(

@@ -64,8 +64,9 @@ def test_past_window_defaults_to_the_worst_terminal_reward_and_filtering():
 
 def test_infinite_robustness_becomes_the_nonfinite_reward():
     # F[2,3] past the window's end is -inf under classical semantics
-    shaper = PastWindowRobustness("F[2,3](x > 0)", 2, "classical", terminal_reward=None,
-                                  nonfinite_reward=-0.5)  # fmt: skip
+    shaper = PastWindowRobustness(
+        "F[2,3](x > 0)", 2, "classical", terminal_reward=None, nonfinite_reward=-0.5
+    )
     assert _run(shaper, [1.0, 2.0], ["", ""]) == [-0.5, -0.5]
 
 

@@ -18,10 +18,12 @@ def test_sliding_rewards_equal_one_window_per_step(semantics, length):
     rng = np.random.default_rng(length)
     signal = {"x": rng.normal(size=(2, 25)), "v": rng.normal(scale=0.6, size=(2, 25, 3))}
     expected = [
-        [shaper.rewards({name: s[b, t : t + length] for name, s in signal.items()})[0]
-         for t in range(25)]
+        [
+            shaper.rewards({name: s[b, t : t + length] for name, s in signal.items()})[0]
+            for t in range(25)
+        ]
         for b in range(2)
-    ]  # fmt: skip
+    ]
     np.testing.assert_allclose(shaper.sliding_rewards(signal, length), expected, rtol=1e-12)
 
 
@@ -46,8 +48,9 @@ def test_terminal_reward_worst_is_bottom_of_filtering_and_refused_under_classica
 
 
 def test_a_shaper_pickles_and_rewards_the_same_after():
-    shaper = sr.BHNR("G(F[0,1](x > 0))", "classical", dt=0.5, terminal_reward=-1.0,
-                     scales={"x": 2.0})  # fmt: skip
+    shaper = sr.BHNR(
+        "G(F[0,1](x > 0))", "classical", dt=0.5, terminal_reward=-1.0, scales={"x": 2.0}
+    )
     loaded = pickle.loads(pickle.dumps(shaper))
     signal = {"x": np.array([0.5, -1.0, 2.0, -3.0])}
     np.testing.assert_array_equal(loaded.rewards(signal), shaper.rewards(signal))

@@ -59,10 +59,12 @@ def _recorded(
     """The rewards a recorder hands out, one step of a one-entry observation at a time."""
     recorder = PartialSignalRecorder(shaper, signal_map or {"a": 0}, num_envs=1)
     last = len(episode) - 1
-    return np.array([
-        recorder.add(np.array([[x]]), [False], [t == last]).rewards[0]
-        for t, x in enumerate(episode)
-    ])  # fmt: skip
+    return np.array(
+        [
+            recorder.add(np.array([[x]]), [False], [t == last]).rewards[0]
+            for t, x in enumerate(episode)
+        ]
+    )
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -12,6 +12,7 @@ def test_shaping_imports_no_gymnasium_torch_or_sb3():
         "heavy = [m for m in ('gymnasium', 'torch', 'stable_baselines3') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=False)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=False
+    )
     assert result.returncode == 0, result.stderr

@@ -40,18 +40,28 @@ def _random_stream(seed: int, events: int = 80) -> list[tuple]:
             stream.append(("flush", np.flatnonzero(rng.random(N_ENVS) < 0.5)))
             continue
         ends = rng.random(N_ENVS)
-        stream.append((
-            "step",
-            rng.normal(0.3, 1.0, size=(N_ENVS, 2)).round(1),
-            ends < 0.06,
-            (ends >= 0.06) & (ends < 0.12),
-            rng.random(N_ENVS) < 0.9,
-        ))  # fmt: skip
+        stream.append(
+            (
+                "step",
+                rng.normal(0.3, 1.0, size=(N_ENVS, 2)).round(1),
+                ends < 0.06,
+                (ends >= 0.06) & (ends < 0.12),
+                rng.random(N_ENVS) < 0.9,
+            )
+        )
     return stream
 
 
-def _close_run(expected: dict, run: list, env: int, cut_event: int | None, shaper: sr.BHNR,
-               length: int, sliding: bool, terminal: float | None) -> None:  # fmt: skip
+def _close_run(
+    expected: dict,
+    run: list,
+    env: int,
+    cut_event: int | None,
+    shaper: sr.BHNR,
+    length: int,
+    sliding: bool,
+    terminal: float | None,
+) -> None:
     """Add a run's steps (event, step index, sample, terminated) to ``expected`` at the events
     they are delivered at; a run never cut (``cut_event`` None) leaves the rest pending."""
     if not run:
@@ -67,8 +77,9 @@ def _close_run(expected: dict, run: list, env: int, cut_event: int | None, shape
     run.clear()
 
 
-def _oracle(shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool,
-            terminal: float | None) -> dict[int, dict[tuple[int, int], float]]:  # fmt: skip
+def _oracle(
+    shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool, terminal: float | None
+) -> dict[int, dict[tuple[int, int], float]]:
     """Event index -> {(env, step index): reward} delivered at that event, by plain loops."""
     expected: dict[int, dict[tuple[int, int], float]] = {i: {} for i in range(len(stream))}
     options = (shaper, length, sliding, terminal)
@@ -97,8 +108,9 @@ def _oracle(shaper: sr.BHNR, stream: list[tuple], length: int, sliding: bool,
 def test_recorder_delivers_what_the_naive_oracle_delivers(sliding, semantics, terminal, seed):
     length = 4
     shaper = sr.BHNR(SPEC, semantics, terminal_reward=terminal)
-    recorder = PartialSignalRecorder(shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length,
-                                     sliding=sliding)  # fmt: skip
+    recorder = PartialSignalRecorder(
+        shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length, sliding=sliding
+    )
     stream = _random_stream(seed)
     expected = _oracle(shaper, stream, length, sliding, 0.0 if terminal == "worst" else terminal)
     for event, item in enumerate(stream):
@@ -118,10 +130,13 @@ def test_recorder_delivers_what_the_naive_oracle_delivers(sliding, semantics, te
 def test_batches_of_steps_deliver_what_single_steps_deliver(sliding, seed):
     length = 4
     shaper = sr.BHNR(SPEC, "classical", terminal_reward=-2.0)
-    recorder = PartialSignalRecorder(shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length,
-                                     sliding=sliding)  # fmt: skip
-    stream = [item if item[0] == "flush" else (*item[:4], np.ones(N_ENVS, dtype=bool))
-              for item in _random_stream(seed, events=120)]  # fmt: skip
+    recorder = PartialSignalRecorder(
+        shaper, {"x": 0, "y": 1}, N_ENVS, partial_length=length, sliding=sliding
+    )
+    stream = [
+        item if item[0] == "flush" else (*item[:4], np.ones(N_ENVS, dtype=bool))
+        for item in _random_stream(seed, events=120)
+    ]
     expected = _oracle(shaper, stream, length, sliding, -2.0)
     rng = np.random.default_rng(seed)
     event = 0
@@ -143,11 +158,14 @@ def test_batches_of_steps_deliver_what_single_steps_deliver(sliding, seed):
             np.testing.assert_allclose(reward, want[key], rtol=1e-12, err_msg=str(key))
 
 
-@pytest.mark.parametrize("make", [
-    lambda: PastWindowRobustness(SPEC, 3, "classical", terminal_reward=-1.0),
-    lambda: EpisodeRobustness(SPEC, "classical"),
-    lambda: EnvReward(terminal_reward=5.0),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: PastWindowRobustness(SPEC, 3, "classical", terminal_reward=-1.0),
+        lambda: EpisodeRobustness(SPEC, "classical"),
+        lambda: EnvReward(terminal_reward=5.0),
+    ],
+)
 def test_baselines_deliver_the_same_in_batches(make):
     stream = [item for item in _random_stream(5, events=150) if item[0] == "step"]
     rewards = np.random.default_rng(5).normal(size=(len(stream), N_ENVS))
@@ -160,8 +178,10 @@ def test_baselines_deliver_the_same_in_batches(make):
     got = {}
     for start in range(0, len(stream), 7):
         steps = stream[start : start + 7]
-        delivery = batched.add_steps(*(np.stack([s[i] for s in steps]) for i in (1, 2, 3)),
-                                     env_rewards=rewards[start : start + 7])  # fmt: skip
+        delivery = batched.add_steps(
+            *(np.stack([s[i] for s in steps]) for i in (1, 2, 3)),
+            env_rewards=rewards[start : start + 7],
+        )
         got.update({(s.env, s.payload): (s.reward, s.terminated, s.truncated) for s in delivery})
     assert got == sequential
     assert len(got) == len(stream) * N_ENVS
@@ -186,8 +206,11 @@ def test_payloads_come_back_with_their_steps():
     recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads=[("a", 0), ("b", 0)])
     delivery = recorder.add(np.zeros((2, 1)), [False, False], [False, False], payloads="same")
     assert [(step.env, step.payload) for step in delivery] == [
-        (0, ("a", 0)), (0, "same"), (1, ("b", 0)), (1, "same")
-    ]  # fmt: skip
+        (0, ("a", 0)),
+        (0, "same"),
+        (1, ("b", 0)),
+        (1, "same"),
+    ]
 
 
 def test_an_episode_longer_than_the_history_grows_it():
@@ -244,8 +267,11 @@ def test_input_errors_name_the_problem():
 def test_custom_training_loop_example_runs():
     result = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "custom_training_loop.py"), "--steps", "150"],
-        capture_output=True, text=True, timeout=120, check=False,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert result.returncode == 0, result.stderr
     assert "delivered" in result.stdout
 
@@ -258,8 +284,7 @@ def test_a_non_finite_signal_names_the_step_and_the_sub_environment():
     with pytest.raises(SignalValueError, match=r"'x' is inf at step 4 of sub-environment 0"):
         recorder.add(np.array([[np.inf], [0.0]]), [False, False], [False, False])
     # A skipped (inactive) sub-environment may hold anything; its steps do not count.
-    recorder.add(np.array([[np.nan], [0.0]]), [False, False], [False, False],
-                 active=[False, True])  # fmt: skip
+    recorder.add(np.array([[np.nan], [0.0]]), [False, False], [False, False], active=[False, True])
     batch = np.zeros((3, 2, 1))
     batch[2, 1, 0] = np.nan
     with pytest.raises(SignalValueError, match=r"'x' is nan at step 7 of sub-environment 1"):
@@ -268,13 +293,13 @@ def test_a_non_finite_signal_names_the_step_and_the_sub_environment():
 
 def test_scalar_and_vector_uses_are_checked_against_the_map():
     shaper = sr.BHNR("G(x < 1 & norm(v) < 2)", "classical", terminal_reward=None)
-    recorder = PartialSignalRecorder(shaper, {"x": slice(0, 2), "v": slice(0, 2)},
-                                     partial_length=3)  # fmt: skip
+    recorder = PartialSignalRecorder(shaper, {"x": slice(0, 2), "v": slice(0, 2)}, partial_length=3)
     with pytest.raises(SignalShapeError, match=r"'x' is used as a scalar .* 2 components .*slice"):
         recorder.add(np.zeros((1, 3)), [False], [False])
     with pytest.raises(SignalShapeError, match=r"'v' is used as a vector .*\(source 1\)"):
-        PartialSignalRecorder(shaper, {"x": 0, "v": 1},
-                              partial_length=3).check_observation_shape((3,))  # fmt: skip
+        PartialSignalRecorder(shaper, {"x": 0, "v": 1}, partial_length=3).check_observation_shape(
+            (3,)
+        )
 
 
 def test_signal_functions_receive_the_info_they_are_given():

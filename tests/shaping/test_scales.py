@@ -21,8 +21,9 @@ def test_scaled_classical_robustness_is_measured_in_ranges():
     rng = np.random.default_rng(0)
     signals = {"x": rng.normal(size=30), "theta": rng.normal(scale=0.1, size=30)}
     plain = sr.BHNR("G(abs(x) < 1 & abs(theta) < 0.1)", "classical")
-    scaled = sr.BHNR("G(abs(x) < 1 & abs(theta) < 0.1)", "classical",
-                     scales={"x": 2.4, "theta": 0.21})  # fmt: skip
+    scaled = sr.BHNR(
+        "G(abs(x) < 1 & abs(theta) < 0.1)", "classical", scales={"x": 2.4, "theta": 0.21}
+    )
     margins = np.minimum((1 - np.abs(signals["x"])) / 2.4, (0.1 - np.abs(signals["theta"])) / 0.21)
     np.testing.assert_allclose(scaled.rewards(signals), margins, rtol=1e-12)
     assert not np.allclose(plain.rewards(signals), margins)
@@ -41,8 +42,11 @@ def test_baselines_take_scales_too():
 
 
 def test_a_predicate_mixing_scales_is_refused():
-    with pytest.raises(FormulaError, match=r"'x \+ theta < 1' reads signals with different "
-                                           r"scales \(theta: 0.21, x: 2.4\)"):  # fmt: skip
+    with pytest.raises(
+        FormulaError,
+        match=r"'x \+ theta < 1' reads signals with different "
+        r"scales \(theta: 0.21, x: 2.4\)",
+    ):
         scale_predicates(sr.parse("G(x + theta < 1)"), {"x": 2.4, "theta": 0.21})
     # the same scale on both, or a signal without a scale, is fine
     assert scale_predicates(sr.parse("x - y < 1"), {"x": 2.0, "y": 2.0}) == sr.parse(

@@ -14,12 +14,14 @@ OBS = np.arange(12.0).reshape(2, 6)  # two sub-envs, six observation entries
 
 
 def test_indices_slices_lists_and_functions_read_the_observation():
-    signal_map = SignalMap({
-        "x": 0,
-        "pos": slice(0, 3),
-        "picked": [5, 1],
-        "err": lambda obs, info: obs[..., 0:3] - obs[..., 3:6] * info["k"],
-    })  # fmt: skip
+    signal_map = SignalMap(
+        {
+            "x": 0,
+            "pos": slice(0, 3),
+            "picked": [5, 1],
+            "err": lambda obs, info: obs[..., 0:3] - obs[..., 3:6] * info["k"],
+        }
+    )
     samples = signal_map(OBS, {"k": 2.0})
     assert samples["x"].tolist() == [0.0, 6.0]
     assert samples["pos"].tolist() == [[0, 1, 2], [6, 7, 8]]
@@ -60,12 +62,14 @@ def test_require_names_the_missing_signal():
 
 def test_dict_observations_are_read_by_key_and_index():
     obs = {"observation": np.arange(6.0).reshape(2, 3), "goal": np.array([[9.0], [8.0]])}
-    signal_map = SignalMap({
-        "y": ("observation", 1),
-        "pos": ("observation", slice(0, 2)),
-        "g": ("goal", slice(None)),
-        "d": lambda o, info: o["observation"][..., 0] - o["goal"][..., 0],
-    })  # fmt: skip
+    signal_map = SignalMap(
+        {
+            "y": ("observation", 1),
+            "pos": ("observation", slice(0, 2)),
+            "g": ("goal", slice(None)),
+            "d": lambda o, info: o["observation"][..., 0] - o["goal"][..., 0],
+        }
+    )
     samples = signal_map(obs)
     assert samples["y"].tolist() == [1.0, 4.0]
     assert samples["pos"].tolist() == [[0, 1], [3, 4]]
@@ -92,8 +96,9 @@ def test_complex_or_non_numeric_values_are_refused():
 
 def test_functions_pickle_by_value():
     offset = 2.0
-    restored = pickle.loads(pickle.dumps(SignalMap({"x": lambda obs, info: obs[..., 0] + offset,
-                                                    "y": 1})))  # fmt: skip
+    restored = pickle.loads(
+        pickle.dumps(SignalMap({"x": lambda obs, info: obs[..., 0] + offset, "y": 1}))
+    )
     assert restored(OBS)["x"].tolist() == [2.0, 8.0]
     assert restored.sources["y"] == 1
 

@@ -35,8 +35,9 @@ def _one_thread():
 
 
 def _venv(seed: int = 0):
-    return make_vec_env("CartPole-v1", n_envs=N_ENVS, seed=seed,
-                        env_kwargs={"max_episode_steps": MAX_STEPS})  # fmt: skip
+    return make_vec_env(
+        "CartPole-v1", n_envs=N_ENVS, seed=seed, env_kwargs={"max_episode_steps": MAX_STEPS}
+    )
 
 
 def _shaper() -> sr.BHNR:
@@ -67,9 +68,16 @@ def _expected(log: list[tuple], sliding: bool, cut_at: set[int] = frozenset()) -
 def test_replay_buffer_rewards_are_bhnr_of_the_stored_slices(sliding):
     venv = _venv()
     rows = 50  # per env: the run of 120 steps wraps around the circular buffer
-    buffer = STLReplayBuffer(rows * N_ENVS, venv.observation_space, venv.action_space,
-                             n_envs=N_ENVS, shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                             partial_length=PARTIAL, sliding=sliding)  # fmt: skip
+    buffer = STLReplayBuffer(
+        rows * N_ENVS,
+        venv.observation_space,
+        venv.action_space,
+        n_envs=N_ENVS,
+        shaper=_shaper(),
+        signal_map=CARTPOLE_SIGNALS,
+        partial_length=PARTIAL,
+        sliding=sliding,
+    )
     rng = np.random.default_rng(0)
     obs = venv.reset()
     log, stored = [], []
@@ -112,12 +120,16 @@ def test_replay_buffer_rewards_are_bhnr_of_the_stored_slices(sliding):
     assert (buffer.dones * (1 - buffer.timeouts))[buffer.timeouts > 0].sum() == 0
 
     # Samples: complete transitions only, each with its own reward.
-    by_state = {(stored[t][env].tobytes()): expected[t, env]
-                for t in range(steps - rows, steps) for env in range(N_ENVS)}  # fmt: skip
+    by_state = {
+        (stored[t][env].tobytes()): expected[t, env]
+        for t in range(steps - rows, steps)
+        for env in range(N_ENVS)
+    }
     for _ in range(10):
         batch = buffer.sample(256)
-        for next_state, reward in zip(batch.next_observations.numpy(), batch.rewards.numpy(),
-                                      strict=True):  # fmt: skip
+        for next_state, reward in zip(
+            batch.next_observations.numpy(), batch.rewards.numpy(), strict=True
+        ):
             np.testing.assert_allclose(reward[0], by_state[next_state.tobytes()], rtol=1e-6)
 
 
@@ -148,23 +160,40 @@ class _Log(BaseCallback):
                         self.model.policy.obs_to_tensor(next_obs[env])[0]
                     )
                 bootstrap[t, env] = self.model.gamma * value.item()
-        self.rollouts.append({
-            "log": self._steps, "bootstrap": bootstrap,
-            **{key: getattr(buffer, key).copy()
-               for key in ("rewards", "values", "episode_starts", "advantages")},
-            "last_values": self.locals["values"].numpy().ravel(), "dones": self.locals["dones"],
-        })  # fmt: skip
+        self.rollouts.append(
+            {
+                "log": self._steps,
+                "bootstrap": bootstrap,
+                **{
+                    key: getattr(buffer, key).copy()
+                    for key in ("rewards", "values", "episode_starts", "advantages")
+                },
+                "last_values": self.locals["values"].numpy().ravel(),
+                "dones": self.locals["dones"],
+            }
+        )
         self._steps = []
 
 
 @pytest.mark.parametrize("sliding", [False, True])
 def test_rollout_buffer_rewards_are_bhnr_of_each_rollout_slices(sliding):
     n_steps = 32  # = 7 + 7 + 7 + 7 + 4: the rollout's end closes a slice
-    model = PPO("MlpPolicy", _venv(), n_steps=n_steps, batch_size=48, n_epochs=1, gamma=0.9,
-                gae_lambda=0.8, policy_kwargs=TINY, seed=0, device="cpu",
-                rollout_buffer_class=STLRolloutBuffer,
-                rollout_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                           partial_length=PARTIAL, sliding=sliding))  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=n_steps,
+        batch_size=48,
+        n_epochs=1,
+        gamma=0.9,
+        gae_lambda=0.8,
+        policy_kwargs=TINY,
+        seed=0,
+        device="cpu",
+        rollout_buffer_class=STLRolloutBuffer,
+        rollout_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL, sliding=sliding
+        ),
+    )
     log = _Log()
     model.learn(2 * n_steps * N_ENVS, callback=CallbackList([STLRolloutCallback(), log]))
     assert len(log.rollouts) == 2
@@ -190,10 +219,19 @@ def test_rollout_buffer_rewards_are_bhnr_of_each_rollout_slices(sliding):
 
 
 def test_rollout_buffer_without_its_callback_says_so():
-    model = PPO("MlpPolicy", _venv(), n_steps=8, batch_size=24, n_epochs=1, policy_kwargs=TINY,
-                device="cpu", rollout_buffer_class=STLRolloutBuffer,
-                rollout_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                           partial_length=PARTIAL))  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=8,
+        batch_size=24,
+        n_epochs=1,
+        policy_kwargs=TINY,
+        device="cpu",
+        rollout_buffer_class=STLRolloutBuffer,
+        rollout_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL
+        ),
+    )
     with pytest.raises(RuntimeError, match=r"recorded 0 of 8 steps: pass callback=STLRollout"):
         model.learn(24)
 
@@ -208,10 +246,22 @@ def test_replay_buffer_errors_name_the_problem():
     venv = _venv()
     spaces = (venv.observation_space, venv.action_space)
     with pytest.raises(ShapingError, match="holds 4 steps per env, fewer than a partial signal"):
-        STLReplayBuffer(12, *spaces, n_envs=N_ENVS, shaper=_shaper(),
-                        signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL)  # fmt: skip
-    buffer = STLReplayBuffer(300, *spaces, n_envs=N_ENVS, shaper=_shaper(),
-                             signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL)  # fmt: skip
+        STLReplayBuffer(
+            12,
+            *spaces,
+            n_envs=N_ENVS,
+            shaper=_shaper(),
+            signal_map=CARTPOLE_SIGNALS,
+            partial_length=PARTIAL,
+        )
+    buffer = STLReplayBuffer(
+        300,
+        *spaces,
+        n_envs=N_ENVS,
+        shaper=_shaper(),
+        signal_map=CARTPOLE_SIGNALS,
+        partial_length=PARTIAL,
+    )
     obs = venv.reset()
     buffer.add(obs, obs, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS), [{}] * N_ENVS)
     advice = r"no transition of the 3 stored .*all 3 env.*learning_starts >= 21"
@@ -221,31 +271,47 @@ def test_replay_buffer_errors_name_the_problem():
 
 def test_replay_buffer_cuts_a_slice_where_observations_jump():
     venv = _venv()
-    buffer = STLReplayBuffer(300, venv.observation_space, venv.action_space, n_envs=N_ENVS,
-                             shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                             partial_length=PARTIAL)  # fmt: skip
+    buffer = STLReplayBuffer(
+        300,
+        venv.observation_space,
+        venv.action_space,
+        n_envs=N_ENVS,
+        shaper=_shaper(),
+        signal_map=CARTPOLE_SIGNALS,
+        partial_length=PARTIAL,
+    )
     obs = np.zeros((N_ENVS, 4), dtype=np.float32)
     step = np.full((N_ENVS, 4), 0.001, dtype=np.float32)
     no_info = [{}] * N_ENVS
     for _ in range(3):
-        buffer.add(obs, obs + step, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS),
-                   no_info)  # fmt: skip
+        buffer.add(
+            obs, obs + step, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS), no_info
+        )
         obs = obs + step
     assert buffer.pending.tolist() == [3, 3, 3]
     jumped = obs.copy()
     jumped[1] += 1.0  # env 1 was reset behind the buffer's back (e.g. a new learn())
-    buffer.add(jumped, jumped + step, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS),
-               no_info)  # fmt: skip
+    buffer.add(
+        jumped, jumped + step, np.zeros((N_ENVS, 1)), np.ones(N_ENVS), np.zeros(N_ENVS), no_info
+    )
     assert buffer.pending.tolist() == [4, 1, 4]
     assert buffer.complete[:3, 1].all()  # env 1's open slice was rewarded at the jump
     assert not buffer.complete[:4, [0, 2]].any()
 
 
 def test_replay_buffer_pickles_with_its_shaper(tmp_path):
-    model = DQN("MlpPolicy", _venv(), learning_starts=30, buffer_size=300, policy_kwargs=TINY,
-                device="cpu", replay_buffer_class=STLReplayBuffer,
-                replay_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                          partial_length=PARTIAL))  # fmt: skip
+    model = DQN(
+        "MlpPolicy",
+        _venv(),
+        learning_starts=30,
+        buffer_size=300,
+        policy_kwargs=TINY,
+        device="cpu",
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL
+        ),
+    )
     model.learn(60)
     model.save_replay_buffer(tmp_path / "buffer")
     rewards, complete = model.replay_buffer.rewards.copy(), model.replay_buffer.complete.sum()
@@ -262,10 +328,18 @@ def test_replay_buffer_pickles_with_its_shaper(tmp_path):
 def test_dqn_learns_from_the_stl_replay_buffer(algo):
     if algo == "DoubleDQN":
         from stlreward.integrations.sb3 import DoubleDQN as algo
-    model = algo("MlpPolicy", _venv(), learning_starts=50, buffer_size=600, train_freq=4,
-                 policy_kwargs=TINY, seed=0, device="cpu", replay_buffer_class=STLReplayBuffer,
-                 replay_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                           partial_length=15))  # fmt: skip
+    model = algo(
+        "MlpPolicy",
+        _venv(),
+        learning_starts=50,
+        buffer_size=600,
+        train_freq=4,
+        policy_kwargs=TINY,
+        seed=0,
+        device="cpu",
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=15),
+    )
     model.learn(300)
     buffer = model.replay_buffer
     assert isinstance(buffer, STLReplayBuffer)
@@ -277,27 +351,44 @@ def test_dqn_learns_from_the_stl_replay_buffer(algo):
 
 @pytest.mark.parametrize("algo", [SAC, TD3])
 def test_continuous_off_policy_learners_use_the_stl_replay_buffer(algo):
-    shaper = PastWindowRobustness("G(cos_theta > 0.9)", window=5, semantics="classical",
-                                  terminal_reward=None)  # fmt: skip
-    model = algo("MlpPolicy", "Pendulum-v1", learning_starts=50, buffer_size=400,
-                 policy_kwargs={"net_arch": [8]}, seed=0, device="cpu",
-                 replay_buffer_class=STLReplayBuffer,
-                 replay_buffer_kwargs=dict(shaper=shaper, signal_map={"cos_theta": 0}))  # fmt: skip
+    shaper = PastWindowRobustness(
+        "G(cos_theta > 0.9)", window=5, semantics="classical", terminal_reward=None
+    )
+    model = algo(
+        "MlpPolicy",
+        "Pendulum-v1",
+        learning_starts=50,
+        buffer_size=400,
+        policy_kwargs={"net_arch": [8]},
+        seed=0,
+        device="cpu",
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs=dict(shaper=shaper, signal_map={"cos_theta": 0}),
+    )
     model.learn(150)
     buffer = model.replay_buffer
     buffer.update_rewards()
     assert buffer.complete[: buffer.pos].all()  # no partial signal to wait for
     cos_theta = buffer.next_observations[: buffer.pos, 0, 0]
-    np.testing.assert_allclose(buffer.rewards[4 : buffer.pos, 0],
-                               [min(cos_theta[t - 4 : t + 1]) - 0.9 for t in range(4, buffer.pos)],
-                               rtol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(
+        buffer.rewards[4 : buffer.pos, 0],
+        [min(cos_theta[t - 4 : t + 1]) - 0.9 for t in range(4, buffer.pos)],
+        rtol=1e-5,
+    )
 
 
 def test_qrdqn_uses_the_stl_replay_buffer():
     contrib = pytest.importorskip("sb3_contrib")
-    model = contrib.QRDQN("MlpPolicy", _venv(), learning_starts=50, buffer_size=600,
-                          policy_kwargs=TINY, device="cpu", replay_buffer_class=STLReplayBuffer,
-                          replay_buffer_kwargs=dict(shaper=EnvReward()))  # fmt: skip
+    model = contrib.QRDQN(
+        "MlpPolicy",
+        _venv(),
+        learning_starts=50,
+        buffer_size=600,
+        policy_kwargs=TINY,
+        device="cpu",
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs=dict(shaper=EnvReward()),
+    )
     model.learn(200)
     model.replay_buffer.update_rewards()
     assert model.replay_buffer.complete[: model.replay_buffer.pos].all()
@@ -306,10 +397,19 @@ def test_qrdqn_uses_the_stl_replay_buffer():
 @pytest.mark.parametrize(("algo", "n_steps", "partial"), [(PPO, 32, 16), (A2C, 5, 5)])
 def test_on_policy_learners_learn_from_the_stl_rollout_buffer(algo, n_steps, partial):
     extra = {"batch_size": 32, "n_epochs": 2} if algo is PPO else {}
-    model = algo("MlpPolicy", _venv(), n_steps=n_steps, policy_kwargs=TINY, seed=0, device="cpu",
-                 rollout_buffer_class=STLRolloutBuffer,
-                 rollout_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                            partial_length=partial), **extra)  # fmt: skip
+    model = algo(
+        "MlpPolicy",
+        _venv(),
+        n_steps=n_steps,
+        policy_kwargs=TINY,
+        seed=0,
+        device="cpu",
+        rollout_buffer_class=STLRolloutBuffer,
+        rollout_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=partial
+        ),
+        **extra,
+    )
     model.learn(300, callback=STLRolloutCallback())
     buffer = model.rollout_buffer
     assert isinstance(buffer, STLRolloutBuffer)
@@ -321,9 +421,15 @@ def test_replay_buffer_rewards_rows_before_wrap_around_overwrites_them():
     """Without any sample (a long learning_starts), rows are still rewarded in time."""
     venv = _venv()
     rows = 20  # per env: 4 * PARTIAL waiting transitions would not fit
-    buffer = STLReplayBuffer(rows * N_ENVS, venv.observation_space, venv.action_space,
-                             n_envs=N_ENVS, shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                             partial_length=PARTIAL)  # fmt: skip
+    buffer = STLReplayBuffer(
+        rows * N_ENVS,
+        venv.observation_space,
+        venv.action_space,
+        n_envs=N_ENVS,
+        shaper=_shaper(),
+        signal_map=CARTPOLE_SIGNALS,
+        partial_length=PARTIAL,
+    )
     rng = np.random.default_rng(1)
     obs, log = venv.reset(), []
     for _ in range(90):

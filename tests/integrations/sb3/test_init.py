@@ -16,8 +16,9 @@ def test_missing_sb3_raises_dependency_not_installed_naming_the_extra():
         "except DependencyNotInstalled as error:\n"
         "    print(error)\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=False)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=False
+    )
     assert result.returncode == 0, result.stderr
     assert "pip install 'stlreward[rl]'" in result.stdout
 
@@ -25,6 +26,11 @@ def test_missing_sb3_raises_dependency_not_installed_naming_the_extra():
 def test_the_integration_exports_the_buffers_and_double_dqn():
     import stlreward.integrations.sb3 as sb3
 
-    assert set(sb3.__all__) == {"DoubleDQN", "STLDictReplayBuffer", "STLDictRolloutBuffer",
-                                "STLReplayBuffer", "STLRolloutBuffer",
-                                "STLRolloutCallback"}  # fmt: skip
+    assert set(sb3.__all__) == {
+        "DoubleDQN",
+        "STLDictReplayBuffer",
+        "STLDictRolloutBuffer",
+        "STLReplayBuffer",
+        "STLRolloutBuffer",
+        "STLRolloutCallback",
+    }
