@@ -646,6 +646,7 @@ def episode_metrics(episodes: Episodes) -> dict[str, NDArray[np.float64]]:
         of the goal within 5 s); ``time_to_goal`` (seconds to the first such step, NaN if
         never); ``final_distance`` (m, at the last step); ``rate_violation`` (share of steps
         with ‖θ̇‖ > 5°/s); ``crash`` (1 where the collision flag was ever set);
+        ``flight_time`` (s until the episode ended, 5 if it ran its whole length);
         ``satisfied`` (1 where spec (7) holds on the whole episode under classical
         semantics, ρ > 0); ``env_return`` (the episode's return under reward (6)); ``hold``
         (1 where the episode ran its full 5 s and its last second stayed within 5 cm);
@@ -675,6 +676,8 @@ def _metrics(states: NDArray[np.float64], rewards: NDArray[np.float64]) -> dict[
         "final_distance": float(distance[-1]),
         "rate_violation": float((np.linalg.norm(states[:, 9:12], axis=1) > MAX_RATE).mean()),
         "crash": float(states[:, 15].any()),
+        # how long it flew before a crash or leaving the region ended it (5 s: the whole episode)
+        "flight_time": float(len(distance) * DT),
         "satisfied": float(rho > 0),
         "env_return": float(rewards.sum()),
         **{key: float(robustness(f, signals, "classical", DT)[0]) for key, f in CONJUNCTS.items()},

@@ -205,6 +205,11 @@ def plot_learning(
     for axis in axes:
         axis.set_xlabel("environment steps")
         axis.grid(alpha=0.3)
+        # A metric that is never negative (a rate, a distance) gets an axis that is not either:
+        # autoscaling puts a constant 0 mid-axis, as if the band reached below it.
+        bottom, top = axis.dataLim.intervaly
+        if bottom >= 0:
+            axis.set_ylim(0, top * 1.05 if top > 0 else 1)
     axes[0].legend(fontsize="small")
     fig.suptitle(title, fontsize="medium")
     fig.tight_layout()

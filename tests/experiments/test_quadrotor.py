@@ -299,20 +299,30 @@ def test_reference_controller_flies_the_evaluation_episodes() -> None:
 
 
 @pytest.mark.expensive
-def test_a_short_run_on_the_learning_design_learns_to_stay_in_the_air(tmp_path: Path) -> None:
-    """600k steps: the training episodes of the design (which end on a crash or on leaving the
-    region) get longer; success within 5 cm needs far more steps (docs/results/quadrotor.md)."""
+def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_policy(
+    tmp_path: Path,
+) -> None:
+    """3M env steps of one vanilla seed on the design (about 15 minutes on one core): on the 20
+    held-out episodes the policy stays in the air and inside the region longer, and ends
+    nearer its goal, than the untrained policy (whose mean action is about 0: open-loop hover,
+    which drifts out of the region in 2.2 s); reaching 5 cm needs far more
+    (docs/results/quadrotor.md)."""
+    design = quadrotor.learning_design()
     config = dataclasses.replace(
-        quadrotor.learning_design(),
+        design,
         arms=("vanilla",),
         seeds=1,
         workers=1,
-        steps=600_000,
+        steps=3_000_000,
         evaluation=EvaluationConfig(episodes=20, every=0),
     )
+
+    class Hover:
+        def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+            return np.zeros((len(obs), 4), dtype=np.float32), None
+
+    untrained = quadrotor.evaluate(Hover(), design.evaluation, design.env, design.learner.gamma)
     quadrotor.run_experiment(config, tmp_path, quiet=True)
-    with open(tmp_path / "vanilla__seed0" / "episodes.csv") as handle:
-        lengths = [int(row["length"]) for row in csv.DictReader(handle)]
-    tenth = len(lengths) // 10
-    # one seed of the design went from 150 to about 370 steps by 600k (docs/results/quadrotor.md)
-    assert np.mean(lengths[-tenth:]) > 1.5 * np.mean(lengths[:tenth])
+    result = json.loads((tmp_path / "vanilla__seed0" / "result.json").read_text())["result"]
+    assert result["flight_time"] > 1.5 * untrained["flight_time"].mean()
+    assert result["final_distance"] < 0.8 * untrained["final_distance"].mean()
