@@ -40,10 +40,12 @@ from stlreward.semantics import (
     FILTERING,
     Algebra,
     Cumulative,
+    Explanation,
     Filtering,
     Plan,
     Smooth,
     compile_formula,
+    explain,
     robustness,
 )
 from stlreward.shaping import (
@@ -66,6 +68,7 @@ __all__ = [
     "Cumulative",
     "EnvReward",
     "EpisodeRobustness",
+    "Explanation",
     "F",
     "Filtering",
     "Formula",
@@ -86,6 +89,7 @@ __all__ = [
     "compile_formula",
     "errors",
     "eventually",
+    "explain",
     "norm",
     "parse",
     "robustness",

@@ -11,6 +11,7 @@ from stlreward.semantics.algebra import (
 )
 from stlreward.semantics.cumulative import Cumulative
 from stlreward.semantics.evaluate import Plan, compile_formula, robustness
+from stlreward.semantics.explain import Explanation, explain
 
 __all__ = [
     "AGM",
@@ -19,9 +20,11 @@ __all__ = [
     "SEMANTICS",
     "Algebra",
     "Cumulative",
+    "Explanation",
     "Filtering",
     "Plan",
     "Smooth",
     "compile_formula",
+    "explain",
     "robustness",
 ]

@@ -95,6 +95,8 @@ class Plan:
     horizon: int | None
     _constants: tuple[float, ...]
     _steps: tuple[Step, ...]
+    # The register each sub-formula's value lands in (explain reads them after a run).
+    _slots: Mapping[Formula, int]
 
     def __call__(self, signals: Mapping[str, ArrayLike]) -> Array:
         """Robustness at every step.
@@ -110,12 +112,17 @@ class Plan:
         Raises:
             MissingSignalError, SignalShapeError, SignalValueError: the signals do not fit.
         """
+        result: Array = self._run(signals)[-1]
+        return result
+
+    def _run(self, signals: Mapping[str, ArrayLike]) -> Registers:
+        """Every register after one evaluation: the root's value last, each sub-formula's at
+        its slot (before the algebra's readout)."""
         registers: Registers = prepare_signals(signals, self.signals, self.vectors)
         registers.extend(self._constants)
         for step in self._steps:
             registers.append(step(registers))
-        result: Array = registers[-1]
-        return result
+        return registers
 
 
 def robustness(
@@ -225,6 +232,9 @@ class _Compiler:
             horizon=self.horizons[self.formula],
             _constants=tuple(self.constants),
             _steps=tuple(self.steps),
+            _slots={
+                node: slot for node, slot in self.registers.items() if isinstance(node, Formula)
+            },
         )
 
     def emit(self, node: object, step: Step) -> int:
