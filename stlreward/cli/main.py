@@ -20,7 +20,7 @@ import numpy as np
 
 from stlreward.cli.sweep import add_sweep_commands
 from stlreward.errors import STLError, STLSyntaxError
-from stlreward.semantics import Algebra, Smooth, robustness
+from stlreward.semantics import Algebra, Smooth, explain, robustness
 from stlreward.semantics.algebra import SEMANTICS, resolve_semantics
 
 __all__ = ["main"]
@@ -47,14 +47,18 @@ def _robustness_command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     semantics = _semantics(args.semantics, args.temperature)
-    rho = robustness(args.spec, trace.signals, semantics=semantics, dt=dt)
+    if args.explain:  # every sub-formula's trace, the spec's own first
+        why = explain(args.spec, trace.signals, semantics=semantics, dt=dt)
+        columns = list(why.traces().items())
+    else:
+        columns = [("robustness", robustness(args.spec, trace.signals, semantics, dt))]
     out = open(args.output, "w", newline="") if args.output else sys.stdout
     try:
         writer = csv.writer(out)
-        writer.writerow(["step", "time", "robustness"])
-        for step, value in enumerate(rho):
+        writer.writerow(["step", "time", *(name for name, _ in columns)])
+        for step in range(len(columns[0][1])):
             time = trace.time[step] if trace.time is not None else step * dt
-            writer.writerow([step, f"{time:.10g}", repr(float(value))])
+            writer.writerow([step, f"{time:.10g}", *(repr(float(v[step])) for _, v in columns)])
     finally:
         if out is not sys.stdout:
             out.close()
@@ -62,8 +66,10 @@ def _robustness_command(args: argparse.Namespace) -> int:
         from stlreward.cli.plotting import plot_robustness
 
         label = semantics if isinstance(semantics, str) else semantics.name
-        plot_robustness(args.plot, trace.signals, [(f"ρ ({label})", rho)], dt, args.spec,
-                        time=trace.time)  # fmt: skip
+        curves = [(f"ρ ({label})", values) for _, values in columns]
+        titles = [text for text, _ in columns] if args.explain else None
+        plot_robustness(args.plot, trace.signals, curves, dt, args.spec, time=trace.time,
+                        panel_titles=titles)  # fmt: skip
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 
@@ -135,7 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
         "robustness",
         help="robustness of a spec at every step of a CSV trace",
         description="Print the robustness of SPEC at every step of TRACE.csv as CSV "
-        "(step,time,robustness). The CSV has a header of signal names; columns pos[0], pos[1] "
+        "(step,time,robustness; with --explain, step,time and every sub-formula's robustness). "
+        "The CSV has a header of signal names; columns pos[0], pos[1] "
         "form a vector signal pos. The time column (the column named 'time', or 't' where "
         "there is no 'time'; see --time-column) is no signal: it gives the sampling period and "
         "the output's and the plot's times.",
@@ -158,6 +165,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rob.add_argument("--output", "-o", help="write the CSV here instead of standard output")
     rob.add_argument("--plot", metavar="PNG", help="also draw the signals and the robustness")
+    rob.add_argument(
+        "--explain",
+        action="store_true",
+        help="one column (and with --plot one panel) per sub-formula, headed by its text, "
+        "the spec's own first",
+    )
     rob.set_defaults(handler=_robustness_command)
 
     experiment = commands.add_parser(

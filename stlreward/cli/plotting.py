@@ -18,6 +18,7 @@ def plot_robustness(
     dt: float,
     title: str,
     time: NDArray[np.float64] | None = None,
+    panel_titles: Sequence[str] | None = None,
 ) -> Path:
     """Signals in the top panel, one robustness curve per panel below; saved as PNG.
 
@@ -28,6 +29,7 @@ def plot_robustness(
         dt: sampling period, for the time axis where ``time`` is not given.
         title: figure title (the spec).
         time: the samples' times (a trace's time column), shape (T,).
+        panel_titles: a title above each robustness panel (e.g. its sub-formula), one per curve.
     """
     import matplotlib
 
@@ -52,11 +54,13 @@ def plot_robustness(
                 axes[0].plot(axis_of(values), values[:, k], label=f"{name}[{k}]")
     axes[0].set_ylabel("signals")
     axes[0].legend(loc="upper right", fontsize="small", ncol=4)
-    for axis, (label, values) in zip(axes[1:], curves, strict=True):
+    for i, (axis, (label, values)) in enumerate(zip(axes[1:], curves, strict=True)):
         finite = np.where(np.isfinite(values), values, np.nan)
         axis.step(axis_of(values), finite, where="post", color="tab:red")
         axis.axhline(0.0, color="grey", linewidth=0.8)
         axis.set_ylabel(label, fontsize="small")
+        if panel_titles is not None:
+            axis.set_title(panel_titles[i], fontsize="small", loc="left")
     axes[-1].set_xlabel("time")
     fig.suptitle(title, fontsize="medium")
     fig.tight_layout()

@@ -233,3 +233,31 @@ def test_demo_writes_its_figures(tmp_path: Path, capsys) -> None:
     assert "centring (full state)" in out
     for name in ("example1.png", "cartpole.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_explain_writes_every_subformula_as_a_column(trace, capsys) -> None:
+    path, signals = trace
+    assert main(["robustness", SPEC, str(path), "--explain", "--semantics", "filtering"]) == 0
+    rows = list(csv.reader(io.StringIO(capsys.readouterr().out)))
+    why = sr.explain(SPEC, signals, "filtering")
+    assert rows[0] == ["step", "time", *why.traces()]
+    assert rows[0][2:] == [
+        SPEC, "(x < 0.5) and eventually[0:2](y > 0.1)", "x < 0.5", "eventually[0:2](y > 0.1)",
+        "y > 0.1",
+    ]  # fmt: skip
+    for column, text in enumerate(rows[0][2:], start=2):
+        np.testing.assert_array_equal(
+            [float(row[column]) for row in rows[1:]], sr.robustness(text, signals, "filtering")
+        )
+
+
+def test_explain_plots_one_panel_per_subformula(trace, tmp_path: Path, monkeypatch) -> None:
+    from matplotlib.figure import Figure
+
+    titles = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: titles.append(
+        [axis.get_title(loc="left") for axis in fig.axes]))  # fmt: skip
+    path, signals = trace
+    assert main(["robustness", SPEC, str(path), "--explain", "--plot", str(tmp_path / "p.png"),
+                 "-o", str(tmp_path / "o.csv")]) == 0  # fmt: skip
+    assert titles == [["", *sr.explain(SPEC, signals).traces()]]
