@@ -6,6 +6,8 @@
   sub-environment, each step handed back once its reward is known.
 * Baselines on the same interface: :class:`EnvReward`, :class:`EpisodeRobustness` (TLTL),
   :class:`PastWindowRobustness`.
+* :class:`RewardStatistics`: the rewards delivered and the episodes' classical robustness
+  and binding conjuncts, over a window of training (the recorder's ``statistics=``).
 * :func:`scale_predicates` (the ``scales=`` option) and :mod:`~stlreward.shaping.termination`
   (the ``terminal_reward=`` option).
 
@@ -22,6 +24,7 @@ from stlreward.shaping.bhnr import BHNR
 from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, ShapedStep
 from stlreward.shaping.scales import scale_predicates
 from stlreward.shaping.signals import SignalMap, SignalSource
+from stlreward.shaping.statistics import RewardStatistics
 
 __all__ = [
     "BHNR",
@@ -31,6 +34,7 @@ __all__ = [
     "EpisodeRobustness",
     "PartialSignalRecorder",
     "PastWindowRobustness",
+    "RewardStatistics",
     "ShapedStep",
     "SignalMap",
     "SignalSource",

@@ -52,6 +52,7 @@ from stlreward.shaping.baselines import CausalShaper
 from stlreward.shaping.bhnr import BHNR
 from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.signals import SignalMap, SignalSource
+from stlreward.shaping.statistics import RewardStatistics
 
 __all__ = ["Delivery", "PartialSignalRecorder", "ShapedStep"]
 
@@ -109,6 +110,9 @@ class PartialSignalRecorder:
         normalize: rescales every delivered reward (after the terminal reward is applied), e.g.
             :class:`~stlreward.shaping.normalize.ReturnStdRewards`; None delivers them as the
             shaper gives them.
+        statistics: fed every recorded step and delivered reward
+            (:class:`~stlreward.shaping.statistics.RewardStatistics`, for training logs); the
+            attribute of that name can be set later too.
 
     Raises:
         MissingSignalError: the map lacks a signal the spec reads.
@@ -145,7 +149,9 @@ class PartialSignalRecorder:
         partial_length: int | None = None,
         sliding: bool = False,
         normalize: RewardNormalizer | None = None,
+        statistics: RewardStatistics | None = None,
     ) -> None:
+        self.statistics = statistics
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ShapingError(f"num_envs must be a positive integer, received {num_envs!r}")
         self.shaper = shaper
@@ -192,6 +198,8 @@ class PartialSignalRecorder:
 
     def reset(self) -> None:
         """Forget every partial signal and episode history."""
+        if self.statistics is not None:
+            self.statistics.abandon()
         self._history = History(self.num_envs, self.labeller.memory)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)  # default payloads
 
@@ -302,6 +310,8 @@ class PartialSignalRecorder:
             delivery = _joined(parts)
         if end_episodes:
             history.length[chosen] = 0
+            if self.statistics is not None:
+                self.statistics.abandon(chosen)
         return self._normalized(delivery)
 
     def _extend(
@@ -323,6 +333,8 @@ class PartialSignalRecorder:
             rewards = np.zeros(shape)
         stepped = np.ones(shape, dtype=bool) if active is None else active
         self._check_finite(signals, stepped)
+        if self.statistics is not None:
+            self.statistics.observe(signals, stepped, terminated, truncated)
         if payloads.shape != shape:  # one payload per step, for every sub-environment
             payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
         batch = history.extend(signals, payloads, stepped, terminated, truncated, rewards)
@@ -337,12 +349,14 @@ class PartialSignalRecorder:
         return self._normalized(_joined(parts))
 
     def _normalized(self, delivery: Delivery) -> Delivery:
-        if self.normalize is None or not len(delivery):
-            return delivery
-        rewards = self.normalize(
-            delivery.envs, delivery.rewards, delivery.terminated | delivery.truncated
-        )
-        return replace(delivery, rewards=np.asarray(rewards, dtype=np.float64))
+        if self.normalize is not None and len(delivery):
+            rewards = self.normalize(
+                delivery.envs, delivery.rewards, delivery.terminated | delivery.truncated
+            )
+            delivery = replace(delivery, rewards=np.asarray(rewards, dtype=np.float64))
+        if self.statistics is not None:  # what the learner receives
+            self.statistics.deliver(delivery.rewards, delivery.envs)
+        return delivery
 
     def _part(
         self,

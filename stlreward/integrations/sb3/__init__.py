@@ -20,12 +20,14 @@ from stlreward.integrations.sb3.buffers import (  # noqa: E402
     STLRolloutBuffer,
     STLRolloutCallback,
 )
+from stlreward.integrations.sb3.callbacks import STLLoggerCallback  # noqa: E402
 from stlreward.integrations.sb3.dqn import DoubleDQN  # noqa: E402
 
 __all__ = [
     "DoubleDQN",
     "STLDictReplayBuffer",
     "STLDictRolloutBuffer",
+    "STLLoggerCallback",
     "STLReplayBuffer",
     "STLRolloutBuffer",
     "STLRolloutCallback",

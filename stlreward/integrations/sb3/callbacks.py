@@ -1,7 +1,8 @@
-"""Stable-Baselines3 callbacks the experiments use: episode logs and an episode-based target sync.
+"""Stable-Baselines3 callbacks: episode logs, an episode-based target sync, STL training logs.
 
-Both read ``self.locals["dones"]`` and ``self.locals["infos"]`` of SB3's rollout loops (the keys
-``collect_rollouts`` of on- and off-policy algorithms provide).
+:class:`EpisodeTargetSync` and :class:`EpisodeLogger` read ``self.locals["dones"]`` and
+``self.locals["infos"]`` of SB3's rollout loops (the keys ``collect_rollouts`` of on- and
+off-policy algorithms provide); :class:`STLLoggerCallback` reads the STL buffer's recorder.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
 from stlreward.errors import ShapingError
+from stlreward.integrations.sb3.buffers import STLReplayBuffer, STLRolloutBuffer
+from stlreward.shaping.statistics import RewardStatistics
 
-__all__ = ["EpisodeLogger", "EpisodeTargetSync"]
+__all__ = ["EpisodeLogger", "EpisodeTargetSync", "STLLoggerCallback"]
 
 
 class EpisodeTargetSync(BaseCallback):
@@ -88,3 +91,102 @@ class EpisodeLogger(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._file.close()
+
+
+class STLLoggerCallback(BaseCallback):
+    """Log what the learner is trained on to SB3's logger (so to TensorBoard, CSV, stdout).
+
+    For a model built with :class:`~stlreward.integrations.sb3.STLReplayBuffer` or
+    :class:`~stlreward.integrations.sb3.STLRolloutBuffer`. It gives the buffer's recorder a
+    :class:`~stlreward.shaping.RewardStatistics` and, at the end of each window, records its
+    summary under ``stl/``:
+
+    * ``stl/reward_mean``, ``stl/reward_min``, ``stl/reward_max``: the shaped rewards delivered
+      to the learner in the window (after the terminal reward and normalisation), and
+      ``stl/rewards``, how many;
+    * ``stl/satisfied``, ``stl/robustness_mean``: over the episodes that ended in the window
+      (``stl/episodes`` of them), the share whose classical robustness ρ(spec, episode, 0) is
+      positive, and its mean;
+    * ``stl/binding/<conjunct>``: per top-level conjunct of the spec, the share of those
+      episodes' steps at which it had the least classical robustness.
+
+    A key without data in the window (no episode ended) is not recorded. The logger writes
+    what was recorded at its next dump (SB3 dumps every ``log_interval`` iterations on-policy,
+    every ``log_interval`` episodes off-policy).
+
+    Args:
+        every: the window in environment steps (``num_timesteps``, all envs together); None:
+            one window per rollout (PPO's ``n_steps``; for off-policy models a rollout is
+            ``train_freq`` steps, so give ``every`` there).
+
+    Attributes:
+        records: ``(num_timesteps, summary)`` of every window recorded, for tests and reports.
+
+    Raises:
+        TypeError: the model has no STL buffer.
+        ShapingError: ``every`` is not a positive integer.
+
+    Example:
+        >>> import stlreward as sr
+        >>> from stable_baselines3 import PPO
+        >>> from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback
+        >>> shaper = sr.BHNR("G(abs(theta) < 0.2 & abs(x) < 0.5)", dt=0.02)
+        >>> model = PPO("MlpPolicy", "CartPole-v1", n_steps=64, batch_size=64, n_epochs=1,
+        ...             policy_kwargs=dict(net_arch=[8]), rollout_buffer_class=STLRolloutBuffer,
+        ...             rollout_buffer_kwargs=dict(shaper=shaper, partial_length=16,
+        ...                                        signal_map={"x": 0, "theta": 2}))
+        >>> logger = STLLoggerCallback()
+        >>> model = model.learn(128, callback=[STLRolloutCallback(), logger])
+        >>> [(step, summary["rewards"]) for step, summary in logger.records]
+        [(64, 64.0), (128, 64.0)]
+        >>> sorted(key for key in logger.records[0][1] if key.startswith("binding/"))
+        ['binding/abs(theta) < 0.2', 'binding/abs(x) < 0.5']
+    """
+
+    def __init__(self, every: int | None = None) -> None:
+        super().__init__()
+        if every is not None and (isinstance(every, bool) or not isinstance(every, int)
+                                  or every < 1):  # fmt: skip
+            raise ShapingError(f"every must be a positive number of steps, received {every!r}")
+        self.every = every
+        self.records: list[tuple[int, dict[str, float]]] = []
+
+    def _init_callback(self) -> None:
+        model: Any = self.model
+        buffer = getattr(model, "replay_buffer", None)
+        if buffer is None:
+            buffer = getattr(model, "rollout_buffer", None)
+        if not isinstance(buffer, STLReplayBuffer | STLRolloutBuffer):
+            raise TypeError(
+                "STLLoggerCallback needs a model built with replay_buffer_class=STLReplayBuffer "
+                f"or rollout_buffer_class=STLRolloutBuffer, received {type(buffer).__name__}"
+            )
+        self.buffer = buffer
+        recorder = buffer.recorder
+        if recorder.statistics is None:
+            recorder.statistics = RewardStatistics.for_shaper(recorder.shaper)
+        self.statistics: RewardStatistics = recorder.statistics
+        self._window = self._window_of(self.num_timesteps)
+
+    def _window_of(self, steps: int) -> int:
+        return steps // self.every if self.every is not None else 0
+
+    def _on_step(self) -> bool:
+        # Windows end at multiples of `every` (with several envs a step may pass one).
+        if self.every is not None and self._window_of(self.num_timesteps) > self._window:
+            self._window = self._window_of(self.num_timesteps)
+            self._record()
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.every is None:
+            self._record()
+
+    def _record(self) -> None:
+        if isinstance(self.buffer, STLReplayBuffer):
+            self.buffer.update_rewards()  # rewards are computed lazily: deliver what is due
+        summary = self.statistics.summary()
+        self.statistics.reset()
+        for key, value in summary.items():
+            self.logger.record(f"stl/{key}", value)
+        self.records.append((self.num_timesteps, summary))
