@@ -12,6 +12,9 @@ Prints three ratios for ``always((x<0.5) and eventually[0:10](y>0.1))`` (issue #
      10,000 samples: rtamt time / stlreward time.
   5. the AGM and cumulative semantics on cases 1 and 2: rtamt (classical) / stlreward, and their
      cost relative to stlreward's classical robustness on the same input.
+  6. ``sr.explain`` against ``sr.robustness`` on the cases above, in CPU time: the explanation
+     alone (the same pass, keeping every sub-formula's value) and with every trace read out
+     and every binding share computed (what ``stlreward robustness --explain`` does).
 Each time is the best of several rounds, rounds interleaving the tools so both see the same
 machine load.
 """
@@ -34,14 +37,19 @@ PAST = "historically((x<0.5) and once[0:10](y>0.1))"
 SINCE = "(x < 0.9) since[0:10] (y > 0.5)"
 
 
-def best_time(fn: Callable[[], object], number: int, rounds: int) -> float:
-    """Best mean seconds per call over ``rounds`` rounds of ``number`` calls."""
+def best_time(
+    fn: Callable[[], object],
+    number: int,
+    rounds: int,
+    clock: Callable[[], float] = time.perf_counter,
+) -> float:
+    """Best mean seconds per call over ``rounds`` rounds of ``number`` calls, on ``clock``."""
     best = float("inf")
     for _ in range(rounds):
-        start = time.perf_counter()
+        start = clock()
         for _ in range(number):
             fn()
-        best = min(best, (time.perf_counter() - start) / number)
+        best = min(best, (clock() - start) / number)
     return best
 
 
@@ -132,6 +140,35 @@ def main() -> None:
             f"15-step plan {t_new_short * 1e6:6.1f} us: ratio to rtamt "
             f"{t_rtamt / t_new_short:5.1f}x, {t_new_short / t_plan:4.1f}x classical's time"
         )
+
+    explain_ratios(long_ours, short_ours, rounds)
+
+
+def explain_ratios(long_ours: dict, short_ours: dict, rounds: int) -> None:
+    """Section 6, in CPU seconds of this process: explain / robustness is a ratio of two
+    stlreward calls, which a loaded machine's waits would drown in wall-clock time."""
+    cases = [(SPEC, long_ours, "classical", 20), (SPEC, short_ours, "classical", 3000),
+             (PAST, long_ours, "classical", 20), (SINCE, long_ours, "classical", 20),
+             (SPEC, long_ours, "agm", 20), (SPEC, long_ours, "cumulative", 20)]  # fmt: skip
+    cpu = time.process_time
+    for spec, signals, semantics, number in cases:
+        t_rho = best_time(lambda: sr.robustness(spec, signals, semantics), number, rounds, cpu)  # noqa: B023
+        t_why = best_time(lambda: sr.explain(spec, signals, semantics), number, rounds, cpu)  # noqa: B023
+        t_all = best_time(lambda: read_everything(spec, signals, semantics), number, rounds, cpu)  # noqa: B023
+        print(
+            f"6. explain {semantics:10s} {len(signals['x']):6d} samples {spec[:30]:30s}: "
+            f"explain / robustness {t_why / t_rho:4.2f}, with every trace and binding share "
+            f"{t_all / t_rho:4.2f}  (robustness {t_rho * 1e6:8.1f} us CPU)"
+        )
+
+
+def read_everything(spec: str, signals: dict[str, np.ndarray], semantics: str) -> None:
+    """An explanation with every trace read out and every and/or's binding share computed."""
+    why = sr.explain(spec, signals, semantics)
+    why.traces()
+    for _, sub in why.subformulas():
+        if isinstance(sub, sr.logic.And | sr.logic.Or):
+            why.binding_share(sub)
 
 
 if __name__ == "__main__":

@@ -117,7 +117,9 @@ class STLLoggerCallback(BaseCallback):
     Args:
         every: the window in environment steps (``num_timesteps``, all envs together); None:
             one window per rollout (PPO's ``n_steps``; for off-policy models a rollout is
-            ``train_freq`` steps, so give ``every`` there).
+            ``train_freq`` steps, so give ``every`` there). An on-policy buffer delivers its
+            rewards at each rollout's end, so a window there is best a whole number of
+            rollouts.
 
     Attributes:
         records: ``(num_timesteps, summary)`` of every window recorded, for tests and reports.
