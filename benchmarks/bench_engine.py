@@ -147,9 +147,14 @@ def main() -> None:
 def explain_ratios(long_ours: dict, short_ours: dict, rounds: int) -> None:
     """Section 6, in CPU seconds of this process: explain / robustness is a ratio of two
     stlreward calls, which a loaded machine's waits would drown in wall-clock time."""
-    cases = [(SPEC, long_ours, "classical", 20), (SPEC, short_ours, "classical", 3000),
-             (PAST, long_ours, "classical", 20), (SINCE, long_ours, "classical", 20),
-             (SPEC, long_ours, "agm", 20), (SPEC, long_ours, "cumulative", 20)]  # fmt: skip
+    cases = [
+        (SPEC, long_ours, "classical", 20),
+        (SPEC, short_ours, "classical", 3000),
+        (PAST, long_ours, "classical", 20),
+        (SINCE, long_ours, "classical", 20),
+        (SPEC, long_ours, "agm", 20),
+        (SPEC, long_ours, "cumulative", 20),
+    ]
     cpu = time.process_time
     for spec, signals, semantics, number in cases:
         t_rho = best_time(lambda: sr.robustness(spec, signals, semantics), number, rounds, cpu)  # noqa: B023

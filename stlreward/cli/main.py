@@ -68,8 +68,9 @@ def _robustness_command(args: argparse.Namespace) -> int:
         label = semantics if isinstance(semantics, str) else semantics.name
         curves = [(f"ρ ({label})", values) for _, values in columns]
         titles = [text for text, _ in columns] if args.explain else None
-        plot_robustness(args.plot, trace.signals, curves, dt, args.spec, time=trace.time,
-                        panel_titles=titles)  # fmt: skip
+        plot_robustness(
+            args.plot, trace.signals, curves, dt, args.spec, time=trace.time, panel_titles=titles
+        )
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 

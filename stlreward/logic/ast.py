@@ -34,7 +34,7 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NoReturn
 
-from stlreward.errors import FormulaError, IntervalError
+from stlreward.errors import FormulaError, IntervalError, UsageError
 
 __all__ = [
     "Node",
@@ -78,13 +78,44 @@ COMPARISON_OPS = ("<", "<=", ">", ">=", "==", "!==")
 FUNCTIONS = ("abs", "sqrt", "exp", "norm")
 #: Words of the formula syntax; none of them can name a signal (the text could not say which
 #: is meant). rtamt 0.4.10 reserves the same words, except ``norm``, ``true`` and ``false``.
-KEYWORDS = frozenset({
-    "not", "and", "or", "implies", "iff", "xor",
-    "always", "G", "eventually", "F", "until", "U", "unless", "W",
-    "historically", "H", "once", "O", "since", "S",
-    "next", "X", "s_next", "sX", "prev", "Y", "s_prev", "sY", "rise", "fall",
-    "true", "false", "pow", *FUNCTIONS,
-})  # fmt: skip
+KEYWORDS = frozenset(
+    {
+        "not",
+        "and",
+        "or",
+        "implies",
+        "iff",
+        "xor",
+        "always",
+        "G",
+        "eventually",
+        "F",
+        "until",
+        "U",
+        "unless",
+        "W",
+        "historically",
+        "H",
+        "once",
+        "O",
+        "since",
+        "S",
+        "next",
+        "X",
+        "s_next",
+        "sX",
+        "prev",
+        "Y",
+        "s_prev",
+        "sY",
+        "rise",
+        "fall",
+        "true",
+        "false",
+        "pow",
+        *FUNCTIONS,
+    }
+)
 
 
 def format_number(value: float) -> str:
@@ -255,7 +286,7 @@ class Expr(Node):
         return Component(self, index)
 
     def __bool__(self) -> NoReturn:
-        raise TypeError(
+        raise UsageError(
             f"the expression {self} has no truth value; compare it (e.g. {self} > 0) to make a "
             "predicate, and parenthesise comparisons: (x < 0.5) & (y > 0.1)"
         )
@@ -456,7 +487,7 @@ class Formula(Node):
         return Since(self, _as_formula(other, "since"), Interval.of(interval))
 
     def __bool__(self) -> NoReturn:
-        raise TypeError(
+        raise UsageError(
             f"the formula {self} has no truth value: combine formulas with & | ~ and "
             "parenthesise comparisons, e.g. (x < 0.5) & (y > 0.1); evaluate with "
             "stlreward.robustness"

@@ -42,8 +42,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import FormulaError
 from stlreward.logic import And, Formula, Or, parse
+from stlreward.logic.traversal import walk
 from stlreward.semantics.algebra import Algebra
-from stlreward.semantics.evaluate import Plan, _inherits, _walk, compile_formula
+from stlreward.semantics.evaluate import Plan, _inherits, compile_formula
 
 __all__ = ["Explanation", "Path", "explain"]
 
@@ -241,7 +242,7 @@ class Explanation:
 
     @cached_property
     def _by_text(self) -> dict[str, Formula]:
-        return {str(node): node for node in _walk(self.formula) if isinstance(node, Formula)}
+        return {str(node): node for node in walk(self.formula) if isinstance(node, Formula)}
 
 
 def _flattened(node: And | Or) -> list[Formula]:

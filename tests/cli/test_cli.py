@@ -199,11 +199,28 @@ def test_the_plot_time_axis_is_the_time_column(tmp_path: Path, monkeypatch) -> N
     from matplotlib.figure import Figure
 
     drawn = []
-    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: drawn.append(
-        [line.get_xdata().tolist() for axis in fig.axes for line in axis.lines[:1]]))  # fmt: skip
+    monkeypatch.setattr(
+        Figure,
+        "savefig",
+        lambda fig, *a, **k: drawn.append(
+            [line.get_xdata().tolist() for axis in fig.axes for line in axis.lines[:1]]
+        ),
+    )
     path = write_csv(tmp_path / "t.csv", ["time", "x"], [[10.0, 0.0], [10.5, 1.0], [11.0, 0.0]])
-    assert main(["robustness", "x < 2", str(path), "--plot", str(tmp_path / "p.png"),
-                 "-o", str(tmp_path / "o.csv")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "robustness",
+                "x < 2",
+                str(path),
+                "--plot",
+                str(tmp_path / "p.png"),
+                "-o",
+                str(tmp_path / "o.csv"),
+            ]
+        )
+        == 0
+    )
     signals_axis, robustness_axis = drawn[0][0], drawn[0][1]
     assert signals_axis == [10.0, 10.5, 11.0]
     assert robustness_axis == [10.0, 10.5, 11.0]
@@ -242,9 +259,12 @@ def test_explain_writes_every_subformula_as_a_column(trace, capsys) -> None:
     why = sr.explain(SPEC, signals, "filtering")
     assert rows[0] == ["step", "time", *why.traces()]
     assert rows[0][2:] == [
-        SPEC, "(x < 0.5) and eventually[0:2](y > 0.1)", "x < 0.5", "eventually[0:2](y > 0.1)",
+        SPEC,
+        "(x < 0.5) and eventually[0:2](y > 0.1)",
+        "x < 0.5",
+        "eventually[0:2](y > 0.1)",
         "y > 0.1",
-    ]  # fmt: skip
+    ]
     for column, text in enumerate(rows[0][2:], start=2):
         np.testing.assert_array_equal(
             [float(row[column]) for row in rows[1:]], sr.robustness(text, signals, "filtering")
@@ -255,9 +275,25 @@ def test_explain_plots_one_panel_per_subformula(trace, tmp_path: Path, monkeypat
     from matplotlib.figure import Figure
 
     titles = []
-    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: titles.append(
-        [axis.get_title(loc="left") for axis in fig.axes]))  # fmt: skip
+    monkeypatch.setattr(
+        Figure,
+        "savefig",
+        lambda fig, *a, **k: titles.append([axis.get_title(loc="left") for axis in fig.axes]),
+    )
     path, signals = trace
-    assert main(["robustness", SPEC, str(path), "--explain", "--plot", str(tmp_path / "p.png"),
-                 "-o", str(tmp_path / "o.csv")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "robustness",
+                SPEC,
+                str(path),
+                "--explain",
+                "--plot",
+                str(tmp_path / "p.png"),
+                "-o",
+                str(tmp_path / "o.csv"),
+            ]
+        )
+        == 0
+    )
     assert titles == [["", *sr.explain(SPEC, signals).traces()]]

@@ -147,8 +147,9 @@ class STLLoggerCallback(BaseCallback):
 
     def __init__(self, every: int | None = None) -> None:
         super().__init__()
-        if every is not None and (isinstance(every, bool) or not isinstance(every, int)
-                                  or every < 1):  # fmt: skip
+        if every is not None and (
+            isinstance(every, bool) or not isinstance(every, int) or every < 1
+        ):
             raise ShapingError(f"every must be a positive number of steps, received {every!r}")
         self.every = every
         self.records: list[tuple[int, dict[str, float]]] = []

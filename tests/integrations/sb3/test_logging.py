@@ -67,10 +67,12 @@ def _judged(episodes: list[dict[str, np.ndarray]]) -> dict[str, float]:
     (first, second), third = (spec.arg.left.left, spec.arg.left.right), spec.arg.right
     conjuncts = [first, second, third]
     rho = np.array([sr.robustness(spec, e, dt=CARTPOLE_DT)[0] for e in episodes])
-    decided = np.concatenate([
-        np.argmin([sr.robustness(c, e, dt=CARTPOLE_DT) for c in conjuncts], axis=0)
-        for e in episodes
-    ])  # fmt: skip
+    decided = np.concatenate(
+        [
+            np.argmin([sr.robustness(c, e, dt=CARTPOLE_DT) for c in conjuncts], axis=0)
+            for e in episodes
+        ]
+    )
     return {
         "episodes": float(len(episodes)),
         "satisfied": float(np.mean(rho > 0)),
@@ -80,8 +82,12 @@ def _judged(episodes: list[dict[str, np.ndarray]]) -> dict[str, float]:
 
 
 def _rewards(rewards: np.ndarray) -> dict[str, float]:
-    return {"rewards": float(rewards.size), "reward_mean": float(rewards.mean()),
-            "reward_min": float(rewards.min()), "reward_max": float(rewards.max())}  # fmt: skip
+    return {
+        "rewards": float(rewards.size),
+        "reward_mean": float(rewards.mean()),
+        "reward_min": float(rewards.min()),
+        "reward_max": float(rewards.max()),
+    }
 
 
 def _assert_close(ours: dict[str, float], expected: dict[str, float]) -> None:
@@ -92,10 +98,20 @@ def _assert_close(ours: dict[str, float], expected: dict[str, float]) -> None:
 
 def test_ppo_logs_each_rollout(tmp_path: Path) -> None:
     n_steps = 32
-    model = PPO("MlpPolicy", _venv(), n_steps=n_steps, batch_size=48, n_epochs=1,
-                policy_kwargs=TINY, seed=0, device="cpu", rollout_buffer_class=STLRolloutBuffer,
-                rollout_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                           partial_length=PARTIAL))  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=n_steps,
+        batch_size=48,
+        n_epochs=1,
+        policy_kwargs=TINY,
+        seed=0,
+        device="cpu",
+        rollout_buffer_class=STLRolloutBuffer,
+        rollout_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL
+        ),
+    )
     model.set_logger(configure(str(tmp_path), ["csv"]))
     steps, logger = _Steps(), STLLoggerCallback()
     model.learn(3 * n_steps * N_ENVS, callback=CallbackList([STLRolloutCallback(), steps, logger]))
@@ -112,15 +128,25 @@ def test_ppo_logs_each_rollout(tmp_path: Path) -> None:
         assert ended  # 20-step episodes: several end in each rollout
         expected.update(_judged(ended))
         _assert_close(summary, expected)
-        _assert_close({key[4:]: float(v) for key, v in rows[r].items() if key.startswith("stl/")},
-                      expected)  # fmt: skip
+        _assert_close(
+            {key[4:]: float(v) for key, v in rows[r].items() if key.startswith("stl/")}, expected
+        )
 
 
 def test_dqn_logs_every_n_steps() -> None:
-    model = DQN("MlpPolicy", _venv(), learning_starts=30, buffer_size=1000, policy_kwargs=TINY,
-                seed=0, device="cpu", replay_buffer_class=STLReplayBuffer,
-                replay_buffer_kwargs=dict(shaper=_shaper(), signal_map=CARTPOLE_SIGNALS,
-                                          partial_length=PARTIAL))  # fmt: skip
+    model = DQN(
+        "MlpPolicy",
+        _venv(),
+        learning_starts=30,
+        buffer_size=1000,
+        policy_kwargs=TINY,
+        seed=0,
+        device="cpu",
+        replay_buffer_class=STLReplayBuffer,
+        replay_buffer_kwargs=dict(
+            shaper=_shaper(), signal_map=CARTPOLE_SIGNALS, partial_length=PARTIAL
+        ),
+    )
     steps, logger = _Steps(), STLLoggerCallback(every=60)
     model.learn(80 * N_ENVS, callback=CallbackList([steps, logger]))
     log = steps._steps

@@ -1,0 +1,96 @@
+"""The script behind the quadrotor ablation table (docs/results/quadrotor.md).
+
+Trains S seeds of one arm on the learning design with named changes, as one batch of the
+vectorised PPO (the trainer and env of ``stlreward experiment quadrotor``), and prints, every
+``--every`` env steps, each seed's success, hold, crash and final distance on the 20 held-out
+evaluation episodes, and the mean length of the last 2 000 training episodes::
+
+    python docs/results/quadrotor-ablation/explore.py --seeds 2 --steps 4000000 --tag v11
+    python docs/results/quadrotor-ablation/explore.py --arm bhnr_scaled --set learner.gamma=0.99
+
+``--set section.key=JSON`` changes one setting of ``LEARNING_DESIGN`` (repeatable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from stlreward.envs.quadrotor_v0 import DT
+from stlreward.experiments import arms
+from stlreward.experiments import quadrotor as q
+from stlreward.experiments.config import from_mapping
+from stlreward.learners.ppo import PPOTrainer
+from stlreward.shaping.normalize import ReturnStdRewards
+
+
+class Agent:
+    """SB3's ``predict`` for agent k of the batch (the others get zeros)."""
+
+    def __init__(self, trainer: PPOTrainer, k: int) -> None:
+        self.trainer, self.k = trainer, k
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
+        x = np.zeros((self.trainer.agents, *obs.shape), np.float32)
+        x[self.k] = obs
+        return self.trainer.act(x, deterministic=True)[self.k], None
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--steps", type=int, default=3_000_000)
+    parser.add_argument("--every", type=int, default=500_000)
+    parser.add_argument("--arm", default="vanilla")
+    parser.add_argument("--set", action="append", default=[], help="section.key=JSON")
+    parser.add_argument("--tag", default="x")
+    args = parser.parse_args()
+    design = json.loads(json.dumps(q.LEARNING_DESIGN))
+    for setting in args.set:
+        key, value = setting.split("=", 1)
+        section, name = key.split(".")
+        design.setdefault(section, {})[name] = json.loads(value)
+    config = from_mapping(q.QuadrotorConfig, {**design, "arms": [args.arm], "seeds": 1})
+    learner, total = config.learner, args.seeds * config.learner.n_envs
+    trainer = PPOTrainer(
+        q._vector_env(total, config.env, learner.gamma),
+        list(range(args.seeds)),
+        arms.make_shaper(args.arm, config.shaping, DT),
+        learner.ppo_settings(),
+        q.SIGNALS,
+        config.shaping.partial_length,
+        normalize=ReturnStdRewards(total, learner.gamma) if learner.normalize_rewards else None,
+    )
+    print(f"[{args.tag}] {design}", flush=True)
+    start, next_report = time.perf_counter(), args.every
+    while trainer.num_timesteps < args.steps:
+        trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
+        if trainer.num_timesteps < next_report and trainer.num_timesteps < args.steps:
+            continue
+        next_report += args.every
+        elapsed = time.perf_counter() - start
+        cells = []
+        for k in range(args.seeds):
+            m = q.evaluate(Agent(trainer, k), config.evaluation, config.env, learner.gamma)
+            cells.append(
+                f"s{np.mean(m['success']):.2f} h{np.mean(m['hold']):.2f} "
+                f"c{np.mean(m['crash']):.2f} d{np.mean(m['final_distance']):.3f}"
+            )
+        lengths = [episode.length for episode in trainer.episodes[-2000:]]
+        log_std = trainer.policy.log_std.detach().mean().item()
+        print(
+            f"[{args.tag}] step {trainer.num_timesteps} {elapsed:.0f}s "
+            f"{args.seeds * trainer.num_timesteps / elapsed:.0f} sps eplen "
+            f"{np.mean(lengths):.0f} logstd {log_std:.2f} | " + " | ".join(cells),
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
