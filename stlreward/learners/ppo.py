@@ -35,7 +35,6 @@ project's :class:`~stlreward.envs.QuadrotorVectorEnv` or a Gymnasium ``SyncVecto
 Example:
     >>> import gymnasium as gym
     >>> from gymnasium.vector import AutoresetMode
-from gymnasium.wrappers.utils import RunningMeanStd
     >>> from stlreward.shaping import EnvReward
     >>> def make_env(num_envs):
     ...     return gym.make_vec("Pendulum-v1", num_envs, vectorization_mode="sync",
