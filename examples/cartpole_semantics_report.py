@@ -4,7 +4,8 @@ The BHNR arm under each semantics (examples/configs/cartpole_semantics/*.toml, o
 against its filtering twin and the vanilla arm of the 100k study (the same seeds, taken from
 that study's folder), all at 100k env steps with Table I's Double DQN::
 
-    python examples/cartpole_semantics_report.py runs/cartpole-final-all runs/cartpole-semantics
+    python examples/cartpole_semantics_report.py runs/cartpole-final runs/cartpole-semantics \\
+        --figure docs/results/cartpole-semantics.png
 
 Prints a Markdown table: per semantics, seeds solved, median steps to solve, AUC of the
 evaluation length (mean [95 % bootstrap CI]), the final evaluation length and drift, and
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stlreward.experiments.efficiency import compare, efficiency
+from stlreward.experiments.efficiency import compare, efficiency, plot_share_solved
 from stlreward.experiments.report import load_runs
 from stlreward.experiments.stats import mean_ci
 
@@ -29,6 +30,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", type=Path, help="the 100k study's folder (vanilla, bhnr arms)")
     parser.add_argument("semantics", type=Path, help="folder with one subfolder per semantics")
+    parser.add_argument("--figure", type=Path, help="also draw the share of seeds solved here")
     args = parser.parse_args()
     arms: dict[str, list] = {}
     seeds: set[int] = set()
@@ -42,6 +44,10 @@ def main() -> None:
         arms = {label: [r for r in study[arm] if int(r[1]["spec"]["seed"]) in seeds], **arms}
     results = efficiency(arms, "length", 475.0, 2)
     reference = next(r for r in results if r.arm.startswith("bhnr, filtering"))
+    if args.figure:
+        colours = dict(zip(arms, ("C0", "C3", "C1", "C2", "C4", "C5"), strict=False))
+        title = "Cart-pole, BHNR under each semantics: share of seeds solved"
+        plot_share_solved(args.figure, results, colours, title)
     print(
         "| arm | seeds | solved | median steps to solve | AUC (episode length) | final length "
         "| drift abs(x), m | log-rank p vs filtering | AUC Mann-Whitney p vs filtering |"

@@ -14,7 +14,7 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
-from stlreward.errors import ShapingError
+from stlreward.errors import ShapingError, UsageError
 from stlreward.integrations.sb3.buffers import STLReplayBuffer, STLRolloutBuffer
 from stlreward.shaping.statistics import RewardStatistics
 
@@ -160,7 +160,7 @@ class STLLoggerCallback(BaseCallback):
         if buffer is None:
             buffer = getattr(model, "rollout_buffer", None)
         if not isinstance(buffer, STLReplayBuffer | STLRolloutBuffer):
-            raise TypeError(
+            raise UsageError(
                 "STLLoggerCallback needs a model built with replay_buffer_class=STLReplayBuffer "
                 f"or rollout_buffer_class=STLRolloutBuffer, received {type(buffer).__name__}"
             )

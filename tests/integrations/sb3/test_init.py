@@ -33,4 +33,5 @@ def test_the_integration_exports_the_buffers_and_double_dqn():
         "STLReplayBuffer",
         "STLRolloutBuffer",
         "STLRolloutCallback",
+        "STLLoggerCallback",
     }
