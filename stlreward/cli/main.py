@@ -20,6 +20,7 @@ import numpy as np
 
 from stlreward.cli.sweep import add_sweep_commands
 from stlreward.errors import STLError, STLSyntaxError
+from stlreward.experiments import registry
 from stlreward.semantics import Algebra, Smooth, robustness
 from stlreward.semantics.algebra import SEMANTICS, resolve_semantics
 
@@ -73,15 +74,10 @@ def _experiment_command(args: argparse.Namespace) -> int:
     import dataclasses
     import shlex
 
-    from stlreward.experiments import cartpole, quadrotor
     from stlreward.experiments.config import load_config
 
-    cases: dict[str, tuple[Any, type[Any]]] = {
-        "cartpole": (cartpole, cartpole.CartPoleConfig),
-        "quadrotor": (quadrotor, quadrotor.QuadrotorConfig),
-    }
-    case, config_class = cases[args.case]
-    config = load_config(config_class, args.config)
+    case = registry.get(args.case)
+    config = load_config(case.config_class, args.config)
     overrides: dict[str, Any] = {
         key: value
         for key, value in (
@@ -94,6 +90,8 @@ def _experiment_command(args: argparse.Namespace) -> int:
         if value is not None
     }
     if args.eval_every is not None:
+        if not hasattr(config, "evaluation"):  # a case study of one's own may have none
+            raise STLError(f"--eval-every: case study {args.case!r} has no evaluation settings")
         overrides["evaluation"] = dataclasses.replace(config.evaluation, every=args.eval_every)
     config = dataclasses.replace(config, **overrides)
     out = args.out or f"runs/{args.case}"
@@ -168,7 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
         "resumable (finished runs are kept; run the same command again to continue), then "
         "write the figure and a report with 95% confidence intervals into the output folder.",
     )
-    experiment.add_argument("case", choices=["cartpole", "quadrotor"], help="the case study")
+    experiment.add_argument(
+        "case",
+        choices=registry.names(),
+        help="the case study (the package's, or one registered before main(); see "
+        "docs/adding_a_case_study.md)",
+    )
     experiment.add_argument(
         "--config", help="TOML file overriding the defaults (the paper's values)"
     )

@@ -19,11 +19,10 @@ decides every minimum.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, Protocol
 
 from stlreward.experiments.config import ConfigError, to_mapping
-from stlreward.experiments.runner import RunSpec, run_all, write_json_atomic
+from stlreward.experiments.runner import RunSpec
 from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness, Shaper
 from stlreward.shaping.normalize import ReturnStdRewards, RewardNormalizer
 from stlreward.shaping.termination import TerminalReward
@@ -36,7 +35,7 @@ __all__ = [
     "check_runs",
     "make_normalizer",
     "make_shaper",
-    "run_case_study",
+    "reads",
     "run_specs",
 ]
 
@@ -134,22 +133,18 @@ def check_runs(config: Any) -> None:
         )
 
 
-def run_case_study(
-    experiment: str, config: Any, train: str, out: str | Path, quiet: bool = False
-) -> Path:
-    """Save the config in ``out`` and run (or resume) every arm × seed with ``train``.
+def reads(arm: str, key: str) -> bool:
+    """Whether runs of ``arm`` read the setting ``key`` (a dotted path of a case study's config).
 
-    Args:
-        train: the run function, ``"module:function"``.
+    The vanilla arm's reward is the environment's: it reads no ``shaping`` setting (its
+    recorder rewards each step on arrival, so ``partial_length`` does not apply either). Every
+    other arm counts as reading every setting.
 
-    Returns:
-        The experiment's folder, with ``config.json`` and one folder per run.
+    Example:
+        >>> reads("vanilla", "shaping.partial_length"), reads("bhnr", "shaping.partial_length")
+        (False, True)
     """
-    root = Path(out)
-    root.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(root / "config.json", to_mapping(config))
-    run_all(run_specs(experiment, config), train, root, workers=config.workers, quiet=quiet)
-    return root
+    return arm != "vanilla" or key.split(".")[0] != "shaping"
 
 
 def run_specs(experiment: str, config: Any) -> list[RunSpec]:

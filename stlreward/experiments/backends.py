@@ -40,6 +40,7 @@ from typing import Any
 from stlreward.errors import DependencyNotInstalled
 from stlreward.experiments.runner import (
     Backend,
+    BatchFunction,
     ExperimentError,
     Record,
     RunFunction,
@@ -66,7 +67,7 @@ def _import_ray() -> ModuleType:
 
 
 def _run_task(
-    function: str | RunFunction, specs: Sequence[RunSpec], threads: int
+    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], threads: int
 ) -> list[tuple[Record, dict[str, bytes]]]:
     """The body of a batch's Ray task: per run, the record and the files of its folder by path."""
     limit_threads(threads)
@@ -128,7 +129,11 @@ class RayBackend(Backend):
         return f"Ray at {where}, {self.num_cpus:g} CPU(s) per run"
 
     def execute(
-        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+        self,
+        function: str | RunFunction | BatchFunction,
+        todo: Sequence[RunSpec],
+        root: Path,
+        log: RunLog,
     ) -> Generator[tuple[RunSpec, Record], None, None]:
         """Submit one task per batch of runs, then write each run's folder as its task returns."""
         ray = self._ray

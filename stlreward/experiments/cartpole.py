@@ -48,6 +48,7 @@ from stlreward.experiments._sb3 import (
 )
 from stlreward.experiments.config import ConfigError, EvaluationSchedule, from_mapping
 from stlreward.experiments.efficiency import efficiency, efficiency_table, plot_share_solved
+from stlreward.experiments.registry import CaseStudy
 from stlreward.experiments.report import (
     ARM_COLOURS,
     Metric,
@@ -63,6 +64,7 @@ from stlreward.semantics import robustness
 
 __all__ = [
     "ARMS",
+    "CASE_STUDY",
     "CartPoleConfig",
     "EvaluationConfig",
     "LearnerConfig",
@@ -170,11 +172,6 @@ class CartPoleConfig:
 
     def __post_init__(self) -> None:
         arms.check_runs(self)
-
-
-def run_specs(config: CartPoleConfig) -> list[RunSpec]:
-    """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`)."""
-    return arms.run_specs("cartpole", config)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -423,18 +420,6 @@ PANELS = (
 )
 
 
-def run_experiment(
-    config: CartPoleConfig, out: str | Path, command: str = "", quiet: bool = False
-) -> Path:
-    """Run (or resume) every arm × seed, then write the figure and ``report.md`` into ``out``.
-
-    Returns:
-        The path of ``report.md``.
-    """
-    root = arms.run_case_study("cartpole", config, f"{__name__}:train", out, quiet)
-    return write_cartpole_report(root, config, command)
-
-
 def write_cartpole_report(root: Path, config: CartPoleConfig, command: str = "") -> Path:
     """Write the figures and ``report.md`` of the finished runs under ``root``."""
     order = arms.KNOWN_ARMS
@@ -483,3 +468,31 @@ def write_cartpole_report(root: Path, config: CartPoleConfig, command: str = "")
         + f"\n\n![share of seeds solved]({solved_figure.name})\n",
     )
     return report
+
+
+CASE_STUDY = CaseStudy(
+    name="cartpole",
+    config_class=CartPoleConfig,
+    train=train,
+    report=write_cartpole_report,
+    metrics=METRICS,
+    panels=PANELS,
+    reads=arms.reads,
+)
+"""The case study (the registry's ``"cartpole"``)."""
+
+
+def run_specs(config: CartPoleConfig) -> list[RunSpec]:
+    """One run per arm and seed (see :meth:`CaseStudy.run_specs`)."""
+    return CASE_STUDY.run_specs(config)
+
+
+def run_experiment(
+    config: CartPoleConfig, out: str | Path, command: str = "", quiet: bool = False
+) -> Path:
+    """Run (or resume) every arm × seed, then write the figure and ``report.md`` into ``out``.
+
+    Returns:
+        The path of ``report.md``.
+    """
+    return CASE_STUDY.run_experiment(config, out, command, quiet)

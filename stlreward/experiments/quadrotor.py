@@ -68,6 +68,7 @@ from stlreward.experiments.config import (
     EvaluationSchedule,
     from_mapping,
 )
+from stlreward.experiments.registry import CaseStudy
 from stlreward.experiments.report import (
     Metric,
     TrainingCurve,
@@ -85,6 +86,7 @@ from stlreward.shaping.normalize import ReturnStdRewards
 
 __all__ = [
     "ARMS",
+    "CASE_STUDY",
     "EnvConfig",
     "EvaluationConfig",
     "LearnerConfig",
@@ -99,6 +101,7 @@ __all__ = [
     "run_experiment",
     "run_specs",
     "train",
+    "write_quadrotor_report",
 ]
 
 ENV_ID = "stlreward/Quadrotor-v0"
@@ -333,11 +336,6 @@ def learning_design() -> QuadrotorConfig:
         -3.158
     """
     return from_mapping(QuadrotorConfig, LEARNING_DESIGN, where="LEARNING_DESIGN")
-
-
-def run_specs(config: QuadrotorConfig) -> list[RunSpec]:
-    """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`)."""
-    return arms.run_specs("quadrotor", config)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -761,18 +759,13 @@ TRAINING = TrainingCurve(
 """The paper's Fig. 3 reading: each arm's own reward, mapped to [0, 1] over that arm's runs."""
 
 
-def run_experiment(
-    config: QuadrotorConfig, out: str | Path, command: str = "", quiet: bool = False
-) -> Path:
-    """Run (or resume) every arm × seed, then write the figures and ``report.md`` into ``out``.
+def write_quadrotor_report(root: Path, config: QuadrotorConfig, command: str = "") -> Path:
+    """Write the figures and ``report.md`` of the finished runs under ``root``.
 
-    Writes ``config.json``, ``quadrotor.png`` (learning curves) and
-    ``quadrotor_trajectories.png`` (final evaluation paths of each arm's first seed).
-
-    Returns:
-        The path of ``report.md``.
+    Writes ``quadrotor.png`` (learning curves) and ``quadrotor_trajectories.png`` (final
+    evaluation paths of each arm's first seed), and runs the reference controller on the same
+    episodes for the table's last row.
     """
-    root = arms.run_case_study("quadrotor", config, f"{__name__}:train", out, quiet)
     reference = reference_result(config, root / REFERENCE)
     figure, table = write_report(
         root,
@@ -818,3 +811,33 @@ def run_experiment(
         f"![trajectories]({paths.name})\n"
     )
     return report
+
+
+CASE_STUDY = CaseStudy(
+    name="quadrotor",
+    config_class=QuadrotorConfig,
+    train=train,
+    report=write_quadrotor_report,
+    metrics=METRICS,
+    panels=PANELS,
+    training=TRAINING,
+    reads=arms.reads,
+)
+"""The case study (the registry's ``"quadrotor"``)."""
+
+
+def run_specs(config: QuadrotorConfig) -> list[RunSpec]:
+    """One run per arm and seed (see :meth:`CaseStudy.run_specs`)."""
+    return CASE_STUDY.run_specs(config)
+
+
+def run_experiment(
+    config: QuadrotorConfig, out: str | Path, command: str = "", quiet: bool = False
+) -> Path:
+    """Run (or resume) every arm × seed, then write ``config.json``, the figures and
+    ``report.md`` into ``out`` (:func:`write_quadrotor_report`).
+
+    Returns:
+        The path of ``report.md``.
+    """
+    return CASE_STUDY.run_experiment(config, out, command, quiet)

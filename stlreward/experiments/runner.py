@@ -287,6 +287,27 @@ def load_record(run_dir: Path) -> dict[str, Any] | None:
     return record
 
 
+_UNSET = object()
+
+
+def _difference(there: Any, now: Any, path: str = "") -> tuple[str, str, str] | None:
+    """The first setting where two runs' specs (JSON values) differ: its dotted path (a key of
+    the params, or of the spec itself, such as ``arm``) and its value in each, as JSON text."""
+    if isinstance(there, dict) and isinstance(now, dict):
+        for key in sorted(set(there) | set(now)):
+            found = _difference(there.get(key, _UNSET), now.get(key, _UNSET), f"{path}{key}.")
+            if found is not None:
+                return found
+        return None
+    if there == now:
+        return None
+
+    def shown(value: Any) -> str:
+        return "not set" if value is _UNSET else json.dumps(value)
+
+    return path.removesuffix(".").removeprefix("params."), shown(there), shown(now)
+
+
 def _prepare(specs: Sequence[RunSpec], out: Path) -> tuple[list[dict[str, Any]], list[RunSpec]]:
     """Split specs into finished records and runs to do; clear leftovers of unfinished runs."""
     ids = [spec.run_id for spec in specs]
@@ -298,10 +319,12 @@ def _prepare(specs: Sequence[RunSpec], out: Path) -> tuple[list[dict[str, Any]],
         run_dir = out / spec.run_id
         record = load_record(run_dir)
         if record is not None:
-            if record["spec"] != spec.to_json():
+            difference = _difference(record["spec"], spec.to_json())
+            if difference is not None:
+                key, there, now = difference
                 raise ExperimentError(
-                    f"{run_dir} holds a finished run with other settings; use another output "
-                    "folder or remove it"
+                    f"{run_dir} holds a finished run with other settings: {key} is {there} "
+                    f"there and {now} now; use another output folder or remove it"
                 )
             finished.append(record)
             continue
@@ -325,7 +348,11 @@ class Backend(abc.ABC):
 
     @abc.abstractmethod
     def execute(
-        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+        self,
+        function: str | RunFunction | BatchFunction,
+        todo: Sequence[RunSpec],
+        root: Path,
+        log: RunLog,
     ) -> Generator[tuple[RunSpec, Record], None, None]:
         """Run every spec of ``todo`` in ``root/<run_id>``; yield each spec and record as it ends.
 
@@ -348,7 +375,11 @@ class LocalBackend(Backend):
         return f"{self.workers} worker(s)"
 
     def execute(
-        self, function: str | RunFunction, todo: Sequence[RunSpec], root: Path, log: RunLog
+        self,
+        function: str | RunFunction | BatchFunction,
+        todo: Sequence[RunSpec],
+        root: Path,
+        log: RunLog,
     ) -> Generator[tuple[RunSpec, Record], None, None]:
         """Run the specs' batches here (one worker) or in a pool of worker processes."""
         batches = group_runs(function, todo)
@@ -389,7 +420,7 @@ class LocalBackend(Backend):
 
 def run_all(
     specs: Iterable[RunSpec],
-    function: str | RunFunction,
+    function: str | RunFunction | BatchFunction,
     out: str | Path,
     *,
     workers: int = 1,

@@ -1,12 +1,13 @@
 """Sweeps: grid files to cells and run ids, checks of the grid, resuming, the summary, the CLI.
 
-This module is also a tiny case study (``TinyConfig``, ``run_specs``, ``train``, ``METRICS``,
-``PANELS``, ``ARMS``) whose runs take milliseconds; worker processes and Ray tasks import it by
-name, as they import ``stlreward.experiments.cartpole``.
+This module is also a tiny case study (``CASE_STUDY``, sweep files name it by where it is) whose
+runs take milliseconds; worker processes and Ray tasks import its run function by name, as they
+import ``stlreward.experiments.cartpole``'s.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -23,11 +24,13 @@ import pytest
 from stlreward.cli.main import main
 from stlreward.experiments import arms
 from stlreward.experiments.config import ConfigError, from_mapping
-from stlreward.experiments.report import Metric
+from stlreward.experiments.registry import CaseStudy
+from stlreward.experiments.report import Metric, write_report
 from stlreward.experiments.runner import (
     FAILED_FILE,
     RESULT_FILE,
     ExperimentError,
+    LocalBackend,
     RunContext,
     RunSpec,
 )
@@ -42,7 +45,7 @@ from stlreward.experiments.sweep import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
-EXPERIMENT = "tests.experiments.test_sweep:TinyConfig"
+EXPERIMENT = "tests.experiments.test_sweep:CASE_STUDY"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -76,13 +79,8 @@ class TinyConfig:
             raise ConfigError("rate × learner.rate must be at most 10")
 
 
-ARMS = ("plain", "shaped")
 METRICS = (Metric("score", "score"), Metric("solved_at", "steps to solve", "{:.0f}"))
 PANELS = (("score", "evaluation score"),)
-
-
-def run_specs(config: TinyConfig) -> list[RunSpec]:
-    return arms.run_specs("tiny", config)
 
 
 def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
@@ -106,6 +104,30 @@ def train(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     )
     context.progress(config.steps, config.steps)
     return {"score": score, "solved_at": None if spec.seed == 0 else float(config.steps)}
+
+
+def report(root: Path, config: TinyConfig, command: str) -> Path:
+    path = root / "report.md"
+    path.write_text(write_report(root, METRICS, PANELS, config.steps, "tiny", "tiny.png")[1])
+    return path
+
+
+CASE_STUDY = CaseStudy(
+    name="tiny",
+    config_class=TinyConfig,
+    train=train,
+    report=report,
+    metrics=METRICS,
+    panels=PANELS,
+)
+
+
+def plain_ignores_rate(arm: str, key: str) -> bool:
+    return arm != "plain" or key != "rate"
+
+
+SHARING = dataclasses.replace(CASE_STUDY, reads=plain_ignores_rate)
+"""The tiny case study, but its arm "plain" does not read the setting ``rate``."""
 
 
 def tiny(grid: dict[str, Any], **base: Any) -> dict[str, Any]:
@@ -183,7 +205,7 @@ def test_no_grid_is_one_cell_of_the_base_settings() -> None:
         ({**tiny({}), "num_cpus": 0}, r"num_cpus must be positive"),
         ({**tiny({}), "experiment": "cartpol"}, r"unknown experiment 'cartpol'; known: cartpole"),
         ({**tiny({}), "experiment": "nowhere.at_all:C"}, r"no module 'nowhere.at_all'"),
-        ({**tiny({}), "experiment": "tests.experiments:C"}, r"has no C, run_specs, train"),
+        ({**tiny({}), "experiment": "tests.experiments:C"}, r"experiments has no CaseStudy C"),
     ],
 )
 def test_a_grid_that_does_not_fit_the_config_is_refused(data: dict, message: str) -> None:
@@ -194,10 +216,11 @@ def test_a_grid_that_does_not_fit_the_config_is_refused(data: dict, message: str
 def test_the_cartpole_example_sweeps_partial_length() -> None:
     sweep = load_sweep(ROOT / "examples" / "sweeps" / "cartpole_partial_length.toml")
     ids = [spec.run_id for spec in sweep.run_specs()]
-    assert len(ids) == 3 * 2 * 5
+    assert len(ids) == 3 * 5 + 5  # bhnr in each cell; vanilla reads no shaping setting
     assert "bhnr__partial_length=15__seed3" in ids
-    partial = {spec.params["shaping"]["partial_length"] for spec in sweep.run_specs()}
-    assert partial == {5, 15, 50}
+    assert "vanilla__seed3" in ids
+    bhnr = [spec for spec in sweep.run_specs() if spec.arm == "bhnr"]
+    assert {spec.params["shaping"]["partial_length"] for spec in bhnr} == {5, 15, 50}
 
 
 def test_cartpole_grid_keys_are_checked_against_its_config() -> None:
@@ -237,6 +260,43 @@ def test_a_grid_over_the_mean_and_sum_semantics_builds_their_bhnr_shapers() -> N
         np.testing.assert_array_equal(rewards, sr.robustness(shaper.phi, partial, name, DT))
 
 
+def test_vanilla_under_a_grid_of_shaping_settings_is_one_run_of_every_cell() -> None:
+    data = {
+        "experiment": "cartpole",
+        "base": {"arms": ["vanilla", "bhnr"], "seeds": 1},
+        "grid": {"shaping.partial_length": [5, 15]},
+    }
+    sweep = sweep_from_mapping(data)
+    assert [spec.run_id for spec in sweep.run_specs()] == [
+        "vanilla__seed0",
+        "bhnr__partial_length=5__seed0",
+        "bhnr__partial_length=15__seed0",
+    ]
+    first, second = (sweep.cell_specs(cell) for cell in sweep.cells)
+    assert first[0] == second[0]  # vanilla: the same run in both cells
+    assert "partial_length" not in first[0].params["shaping"]
+    assert first[1].params["shaping"]["partial_length"] == 5
+
+
+def test_a_grid_of_shaping_settings_trains_vanilla_once(tmp_path: Path) -> None:
+    data = {
+        "experiment": "cartpole",
+        "base": {"arms": ["vanilla", "bhnr"], "seeds": 1},
+        "grid": {"shaping.partial_length": [5, 15]},
+    }
+    sweep = sweep_from_mapping(data)
+    trained = []
+
+    def count(spec: RunSpec, context: RunContext) -> dict[str, Any]:
+        trained.append(spec.run_id)
+        return {"length": 1.0}
+
+    counting = dataclasses.replace(sweep, case=dataclasses.replace(sweep.case, train=count))
+    run_sweep(counting, tmp_path, backend=LocalBackend(1), quiet=True)
+    assert sorted(trained) == sorted(spec.run_id for spec in sweep.run_specs())
+    assert trained.count("vanilla__seed0") == 1
+
+
 def test_backends_refuse_settings_of_the_other() -> None:
     sweep = sweep_from_mapping(tiny({}))
     with pytest.raises(ExperimentError, match="Ray address applies to the Ray backend"):
@@ -273,6 +333,13 @@ def test_other_base_settings_in_the_same_folder_are_refused(tmp_path: Path) -> N
     run_sweep(sweep_from_mapping(tiny({"rate": [1]}, seeds=1)), tmp_path, quiet=True)
     with pytest.raises(ExperimentError, match="other settings"):
         run_sweep(sweep_from_mapping(tiny({"rate": [1]}, seeds=1, steps=8)), tmp_path, quiet=True)
+
+
+def test_other_settings_in_the_same_folder_are_named(tmp_path: Path) -> None:
+    run_sweep(sweep_from_mapping(tiny({}, seeds=1, learner={"width": 3})), tmp_path, quiet=True)
+    other = sweep_from_mapping(tiny({}, seeds=1, learner={"width": 4}))
+    with pytest.raises(ExperimentError, match="other settings: learner.width is 3 there and 4 now"):
+        run_sweep(other, tmp_path, quiet=True)
 
 
 def test_a_failed_run_is_recorded_and_retried_by_the_next_start(tmp_path: Path) -> None:
@@ -358,6 +425,22 @@ def test_summary_covers_the_sweep_as_last_defined(tmp_path: Path) -> None:
     assert "Finished runs: 8 of 8" in text
     assert "### rate=1.0\n" not in text
     assert text.count("\n### ") == 4
+
+
+def test_a_run_that_cells_share_is_in_each_cells_summary(tmp_path: Path) -> None:
+    """The arm plain of ``SHARING`` does not read ``rate``: one run for both cells."""
+    data = {"experiment": f"{__name__}:SHARING", "base": {"seeds": 1}, "grid": {"rate": [1, 2]}}
+    run_sweep(sweep_from_mapping(data), tmp_path, quiet=True)
+    assert finished(tmp_path) == [
+        "plain__seed0",
+        "shaped__rate=1.0__seed0",
+        "shaped__rate=2.0__seed0",
+    ]
+    text = summarize(tmp_path).read_text()
+    assert "Finished runs: 3 of 3" in text
+    assert "ran once for the cells that differ only there" in text
+    for tag in ("rate=1.0", "rate=2.0"):
+        assert "| plain | 1 | 2.0 |" in text.split(f"### {tag}\n")[1].split("###")[0]
 
 
 def test_summary_errors_name_the_problem(tmp_path: Path) -> None:
