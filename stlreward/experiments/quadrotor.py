@@ -44,6 +44,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.utils import get_linear_fn
 from torch.utils.tensorboard import SummaryWriter
 
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
@@ -82,6 +83,7 @@ from stlreward.experiments.report import (
     write_report,
 )
 from stlreward.experiments.runner import (
+    BatchCheckpoint,
     RunContext,
     RunSpec,
     in_batches,
@@ -141,7 +143,10 @@ class LearnerConfig:
     gamma: float = 0.95
     """discount factor (Table II)"""
     learning_rate: float = 1e-3
-    """Adam learning rate (Table II)"""
+    """Adam learning rate (Table II); the start of the schedule if ``learning_rate_end``"""
+    learning_rate_end: float | None = None
+    """None: a constant learning rate (Table II); a value: the rate goes linearly from
+    ``learning_rate`` to this over the run's ``steps`` (SB3's ``get_linear_fn``)"""
     vf_coef: float = 0.5
     """value loss coefficient (Table II)"""
     ent_coef: float = 0.01
@@ -172,6 +177,10 @@ class LearnerConfig:
     """every arm's rewards divided by the running standard deviation of their discounted
     return, per sub-environment (:class:`~stlreward.shaping.normalize.ReturnStdRewards`, the
     rule of Gymnasium's ``NormalizeReward``): reward (6) and robustness values on one scale"""
+    reward_norm_memory: int | None = None
+    """None: that standard deviation weighs every step since the start alike (Gymnasium's
+    rule); n: it forgets, weighing about the last n steps of each sub-environment, so that the
+    first episodes' crashes stop setting the scale once the policy flies"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
@@ -182,6 +191,8 @@ class LearnerConfig:
                 f"learner.implementation must be 'vectorized' or 'sb3', received "
                 f"{self.implementation!r}"
             )
+        if self.reward_norm_memory is not None and not self.normalize_rewards:
+            raise ConfigError("learner.reward_norm_memory needs learner.normalize_rewards = true")
         if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
             raise ConfigError(
                 "learner.normalize_observations and normalize_rewards are implemented by the "
@@ -192,6 +203,7 @@ class LearnerConfig:
         """The vectorised learner's settings: the same PPO as the SB3 path's."""
         return PPOSettings(
             learning_rate=self.learning_rate,
+            learning_rate_end=self.learning_rate_end,
             n_envs=self.n_envs,
             n_steps=self.n_steps,
             batch_size=self.batch_size,
@@ -393,20 +405,29 @@ def train(specs: Sequence[RunSpec], contexts: Sequence[RunContext]) -> list[dict
     return train_vectorized(specs, contexts)
 
 
-def train_vectorized(
-    specs: Sequence[RunSpec], contexts: Sequence[RunContext]
-) -> list[dict[str, Any]]:
-    """Train the seeds of ``specs`` (one arm, one config) as one batch of PPO agents.
+CHECKPOINT_EVERY_S = 300.0
+"""How often a vectorised batch saves its state (:class:`~stlreward.experiments.runner.
+BatchCheckpoint`), so that an interrupted run loses at most this much training."""
 
-    The same logs as :func:`train_sb3` in each run's folder; evaluations happen at the first
-    env step at or past each multiple of ``evaluation.every``, inside the rollout, as SB3's
-    callback does (so on the policy of the last update).
-    """
-    config = _config(specs[0])
-    learner, evaluation, seeds = config.learner, config.evaluation, [s.seed for s in specs]
+
+@dataclass
+class _Training:
+    """Everything a vectorised batch needs to continue: the learner (with its environments,
+    recorder and statistics) and the logs kept in memory. Pickled as the batch's checkpoint."""
+
+    trainer: PPOTrainer
+    eval_rows: list[list[dict[str, float]]]  # eval.csv per run
+    rollout_rows: list[list[dict[str, float]]]  # rollouts.csv per run
+    spec_rows: list[list[dict[str, float]]]  # stl.csv per run
+    next_eval: int
+    eval_seconds: float = 0.0
+    seconds: float = 0.0  # wall time before this start (earlier attempts, up to the checkpoint)
+
+
+def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Training:
+    learner, seeds = config.learner, [s.seed for s in specs]
     total = len(seeds) * learner.n_envs
     shaper = arms.make_shaper(specs[0].arm, config.shaping, DT)
-    statistics = arms.make_statistics(shaper, SPEC, DT)
     env = _vector_env(total, config.env, learner.gamma)
     env.goal_scale = config.env.goal_scale(0)
     trainer = PPOTrainer(
@@ -417,25 +438,58 @@ def train_vectorized(
         SIGNALS,
         config.shaping.partial_length,
         normalize=(
-            ReturnStdRewards(total, learner.gamma)
+            ReturnStdRewards(total, learner.gamma, memory=learner.reward_norm_memory)
             if learner.normalize_rewards
             else arms.make_normalizer(specs[0].arm, total, learner.gamma)
         ),
-        statistics=statistics,
+        statistics=arms.make_statistics(shaper, SPEC, DT),
+        total_timesteps=config.steps,
     )
+    return _Training(
+        trainer,
+        eval_rows=[[] for _ in specs],
+        rollout_rows=[[] for _ in specs],
+        spec_rows=[[] for _ in specs],
+        next_eval=config.evaluation.every,
+    )
+
+
+def train_vectorized(
+    specs: Sequence[RunSpec], contexts: Sequence[RunContext]
+) -> list[dict[str, Any]]:
+    """Train the seeds of ``specs`` (one arm, one config) as one batch of PPO agents.
+
+    The same logs as :func:`train_sb3` in each run's folder; evaluations happen at the first
+    env step at or past each multiple of ``evaluation.every``, inside the rollout, as SB3's
+    callback does (so on the policy of the last update). Every :data:`CHECKPOINT_EVERY_S`
+    seconds, between rollouts, the batch saves its state; started again after an
+    interruption, it continues from there with the same numbers as if it had not stopped.
+    """
+    config = _config(specs[0])
+    learner, evaluation = config.learner, config.evaluation
+    checkpoint = BatchCheckpoint(contexts, CHECKPOINT_EVERY_S)
+    resumed: _Training | None = checkpoint.load()
+    run = resumed if resumed is not None else _start_training(specs, config)
+    trainer, rows, rollout_rows = run.trainer, run.eval_rows, run.rollout_rows
+    env = trainer.env
+    assert isinstance(env, QuadrotorVectorEnv)
+    statistics = trainer.recorder.statistics
+    assert statistics is not None
     logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
-    # the same folder layout as SB3's tensorboard_log (tb/run_1)
-    boards = [SummaryWriter(str(context.dir / "tb" / "run_1")) for context in contexts]
+    # the same folder layout as SB3's tensorboard_log (tb/run_1); a resumed batch hides the
+    # events its first attempt wrote after the checkpoint
+    purge = trainer.num_timesteps if resumed is not None else None
+    boards = [
+        SummaryWriter(str(context.dir / "tb" / "run_1"), purge_step=purge) for context in contexts
+    ]
     spec_log = SpecLog(statistics, [c.dir for c in contexts], learner.n_envs, boards)
-    rollout_rows: list[list[dict[str, float]]] = [[] for _ in specs]  # rollouts.csv
-    rows: list[list[dict[str, float]]] = [[] for _ in specs]
-    state = {"next_eval": evaluation.every, "eval_seconds": 0.0}
+    spec_log.rows = run.spec_rows
 
     def evaluate_all(step: int) -> tuple[list[Episodes], list[dict[str, NDArray[np.float64]]]]:
         started = time.perf_counter()
         episodes = _agents_rollout(trainer, evaluation, config)
         metrics = [episode_metrics(agent_episodes) for agent_episodes in episodes]
-        state["eval_seconds"] += time.perf_counter() - started
+        run.eval_seconds += time.perf_counter() - started
         for k, agent_metrics in enumerate(metrics):
             rows[k].append({"step": float(step), **summary(agent_metrics)})
             for key, value in rows[k][-1].items():
@@ -443,8 +497,8 @@ def train_vectorized(
         return episodes, metrics
 
     def on_step(step: int, trainer: PPOTrainer) -> None:
-        if evaluation.every and step >= state["next_eval"]:
-            state["next_eval"] = (step // evaluation.every + 1) * evaluation.every
+        if evaluation.every and step >= run.next_eval:
+            run.next_eval = (step // evaluation.every + 1) * evaluation.every
             if step < config.steps:
                 evaluate_all(step)
                 for k, context in enumerate(contexts):
@@ -453,12 +507,16 @@ def train_vectorized(
     start, logged = time.perf_counter(), 0
     try:
         while trainer.num_timesteps < config.steps:
-            rollout = trainer.collect_rollout(on_step)
-            assert rollout is not None  # on_step never stops training
-            trainer.update(rollout)
             for episode in trainer.episodes[logged:]:
                 logs[episode.agent].write(episode.step, episode.length, episode.env_return)
             logged = len(trainer.episodes)
+            if checkpoint.due():
+                run.seconds += time.perf_counter() - start
+                start = time.perf_counter()
+                checkpoint.save(run)
+            rollout = trainer.collect_rollout(on_step)
+            assert rollout is not None  # on_step never stops training
+            trainer.update(rollout)
             spec_log.record(trainer.num_timesteps)  # one window per rollout
             env.goal_scale = config.env.goal_scale(trainer.num_timesteps)  # the next episodes'
             record = trainer.rollouts[-1]
@@ -473,11 +531,13 @@ def train_vectorized(
                 boards[k].add_scalar("rollout/reward", float(record.reward[k]), record.step)
                 write_rows(context.dir / "rollouts.csv", rollout_rows[k])
                 context.progress(trainer.num_timesteps, config.steps)
+        for episode in trainer.episodes[logged:]:
+            logs[episode.agent].write(episode.step, episode.length, episode.env_return)
     finally:
         for log, board in zip(logs, boards, strict=True):
             log.close()
             board.close()
-    training_seconds = time.perf_counter() - start - state["eval_seconds"]
+    training_seconds = run.seconds + time.perf_counter() - start - run.eval_seconds
 
     episodes, finals = evaluate_all(trainer.num_timesteps)
     results = []
@@ -495,6 +555,7 @@ def train_vectorized(
                 },
             )
         )
+    checkpoint.remove()
     return results
 
 
@@ -560,7 +621,11 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         "MlpPolicy",
         envs,
         gamma=learner.gamma,
-        learning_rate=learner.learning_rate,
+        learning_rate=(
+            learner.learning_rate
+            if learner.learning_rate_end is None
+            else get_linear_fn(learner.learning_rate, learner.learning_rate_end, 1.0)
+        ),
         vf_coef=learner.vf_coef,
         ent_coef=learner.ent_coef,
         max_grad_norm=learner.max_grad_norm,

@@ -9,7 +9,8 @@ in ``failed.json`` with its traceback and does not stop the others; the next sta
 A run function may train several runs at once (:func:`in_batches`: the vectorised learners
 train every seed of an arm in one process): the runner then hands it each group of unfinished
 runs that differ only in their seed, and writes each run's ``result.json`` when the group ends
-(an interrupted group is redone whole; finished runs are kept).
+(an interrupted group is redone whole, unless its function saves a :class:`BatchCheckpoint`:
+then the group continues from its last checkpoint; finished runs are kept).
 
 Where the runs execute is a :class:`Backend`: :class:`LocalBackend` (the default) runs them in
 this process or in parallel worker processes on this machine; ``backends.RayBackend`` runs them
@@ -37,6 +38,7 @@ import importlib
 import json
 import multiprocessing
 import os
+import pickle
 import shutil
 import sys
 import threading
@@ -51,6 +53,7 @@ from stlreward.errors import STLError
 
 __all__ = [
     "Backend",
+    "BatchCheckpoint",
     "ExperimentError",
     "LocalBackend",
     "RunContext",
@@ -69,6 +72,8 @@ __all__ = [
 RESULT_FILE = "result.json"
 FAILED_FILE = "failed.json"
 STATUS_FILE = "status.json"
+CHECKPOINT_FILE = "checkpoint.pkl"
+CHECKPOINT_MARK = "checkpoint.json"
 
 
 class ExperimentError(STLError, RuntimeError):
@@ -218,6 +223,91 @@ def write_text_atomic(path: Path, text: str, durable: bool = True) -> None:
 def write_json_atomic(path: Path, data: Any, durable: bool = True) -> None:
     """Write JSON atomically (:func:`write_text_atomic`)."""
     write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True), durable)
+
+
+class BatchCheckpoint:
+    """A batch's training state, saved now and then, so that a batch killed midway continues.
+
+    The state (any picklable object: learner, environments, logs kept in memory) goes to
+    ``checkpoint.pkl`` in the batch's first run folder, written atomically; every run folder of
+    the batch gets ``checkpoint.json`` with its spec, which tells the runner to keep the folder
+    of that unfinished run rather than clear it. :meth:`load` returns the state only to the same
+    batch (the same runs with the same settings); any other batch starts afresh, its folders
+    cleared. A checkpoint is state the run function itself wrote: load it from trusted folders
+    only (pickle runs code).
+
+    Args:
+        contexts: the batch's runs, in order.
+        every_s: :meth:`due` is true once this many seconds passed since the last save (or
+            since the checkpoint was made).
+
+    Example:
+        >>> import tempfile
+        >>> folder = Path(tempfile.mkdtemp())
+        >>> contexts = [RunContext(RunSpec("demo", "arm", 0), folder)]
+        >>> BatchCheckpoint(contexts).load() is None   # nothing saved yet
+        True
+        >>> BatchCheckpoint(contexts).save({"step": 10})
+        >>> BatchCheckpoint(contexts).load()
+        {'step': 10}
+    """
+
+    def __init__(self, contexts: Sequence[RunContext], every_s: float = 300.0) -> None:
+        if not contexts:
+            raise ExperimentError("a BatchCheckpoint needs the batch's runs")
+        self.contexts, self.every_s = list(contexts), float(every_s)
+        self.path = self.contexts[0].dir / CHECKPOINT_FILE
+        self._members = [context.spec.to_json() for context in self.contexts]
+        self._last = time.monotonic()
+
+    def load(self) -> Any | None:
+        """The state saved by this batch, or None; with None, the run folders are emptied of
+        any earlier attempt's files (as the runner clears a run it redoes)."""
+        try:
+            with open(self.path, "rb") as handle:
+                saved = pickle.load(handle)
+        except FileNotFoundError:
+            saved = None
+        if saved is not None and saved["members"] == self._members:
+            return saved["state"]
+        for context in self.contexts:
+            if context.dir.exists():
+                shutil.rmtree(context.dir)
+            context.dir.mkdir(parents=True)
+        return None
+
+    def due(self) -> bool:
+        """Whether ``every_s`` seconds have passed since the last save."""
+        return time.monotonic() - self._last >= self.every_s
+
+    def save(self, state: Any) -> None:
+        """Write ``state`` atomically (and durably) for :meth:`load`."""
+        for context, member in zip(self.contexts, self._members, strict=True):
+            mark = context.dir / CHECKPOINT_MARK
+            if not mark.exists():
+                write_json_atomic(mark, member)
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as handle:
+            pickle.dump({"members": self._members, "state": state}, handle, protocol=5)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, self.path)
+        self._last = time.monotonic()
+
+    def remove(self) -> None:
+        """Delete the checkpoint (call it once the batch's results are in hand)."""
+        for context in self.contexts:
+            (context.dir / CHECKPOINT_MARK).unlink(missing_ok=True)
+        self.path.unlink(missing_ok=True)
+
+
+def _holds_checkpoint(run_dir: Path, spec: RunSpec) -> bool:
+    """Whether an unfinished run's folder belongs to a checkpoint of this very run."""
+    try:
+        with open(run_dir / CHECKPOINT_MARK) as handle:
+            return bool(json.load(handle) == spec.to_json())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return False
 
 
 def _resolve(function: str | RunFunction | BatchFunction) -> Any:
@@ -380,9 +470,12 @@ def _prepare(
                 )
             finished.append(record)
             continue
-        if run_dir.exists():
-            shutil.rmtree(run_dir)  # an unfinished or failed attempt: start it afresh
-        run_dir.mkdir(parents=True)
+        if _holds_checkpoint(run_dir, spec):
+            (run_dir / FAILED_FILE).unlink(missing_ok=True)  # its batch continues from there
+        else:
+            if run_dir.exists():
+                shutil.rmtree(run_dir)  # an unfinished or failed attempt: start it afresh
+            run_dir.mkdir(parents=True)
         todo.append(spec)
     return finished, todo
 

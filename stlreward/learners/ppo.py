@@ -93,7 +93,11 @@ class PPOSettings:
     """One agent's PPO hyperparameters; the defaults are SB3's ``PPO`` and ``MlpPolicy``'s."""
 
     learning_rate: float = 3e-4
-    """Adam's step size (constant)"""
+    """Adam's step size (at the start, if ``learning_rate_end`` is set)"""
+    learning_rate_end: float | None = None
+    """None: a constant step size; a value: the step size goes linearly from
+    ``learning_rate`` to this over the trainer's ``total_timesteps`` (SB3's linear schedule of
+    ``progress_remaining``, read before each update; 0 is CleanRL's ``anneal_lr``)"""
     n_envs: int = 1
     """sub-environments per agent"""
     n_steps: int = 2048
@@ -162,6 +166,11 @@ class PPOSettings:
             raise LearnerError(
                 f"PPOSettings: gamma and gae_lambda must be in [0, 1], received {self.gamma} "
                 f"and {self.gae_lambda}"
+            )
+        if self.learning_rate_end is not None and not self.learning_rate_end >= 0:
+            raise LearnerError(
+                f"PPOSettings: learning_rate_end must be >= 0 or None, received "
+                f"{self.learning_rate_end}"
             )
         if min((*self.pi_arch, *self.vf_arch), default=1) < 1:
             raise LearnerError(
@@ -470,9 +479,12 @@ class PPOTrainer:
         statistics: fed every recorded step and delivered reward (the recorder's option of
             that name; agent k's sub-environments are ``k · n_envs`` … ``(k + 1) · n_envs − 1``),
             for training logs.
+        total_timesteps: the training budget per agent, which ``settings.learning_rate_end``
+            needs (the schedule's end).
 
     Raises:
-        LearnerError: no seeds, the env's size, autoreset mode or spaces do not fit.
+        LearnerError: no seeds, the env's size, autoreset mode or spaces do not fit, or a
+            learning-rate schedule without ``total_timesteps``.
 
     Attributes:
         num_timesteps: env steps so far per agent (summed over its ``n_envs``), as SB3 counts.
@@ -492,9 +504,16 @@ class PPOTrainer:
         sliding: bool = False,
         normalize: RewardNormalizer | None = None,
         statistics: RewardStatistics | None = None,
+        total_timesteps: int | None = None,
     ) -> None:
         if not seeds:
             raise LearnerError("PPOTrainer needs at least one seed (one agent per seed)")
+        if settings.learning_rate_end is not None and not (total_timesteps or 0) > 0:
+            raise LearnerError(
+                "PPOSettings.learning_rate_end needs the trainer's total_timesteps (a positive "
+                f"budget), received {total_timesteps!r}"
+            )
+        self.total_timesteps = total_timesteps
         agents, n = len(seeds), settings.n_envs
         _check_env(env, agents * n)
         action_space, observation_space = env.single_action_space, env.single_observation_space
@@ -543,6 +562,27 @@ class PPOTrainer:
         self.episodes: list[EpisodeRecord] = []
         self.rollouts: list[RolloutRecord] = []
         self.last_update: UpdateStats | None = None
+
+    def learning_rate(self) -> float:
+        """The step size of the next update: constant, or on the linear schedule of
+        ``settings.learning_rate_end`` at the progress ``num_timesteps / total_timesteps``.
+
+        Example:
+            >>> import gymnasium
+            >>> from stlreward.shaping import EnvReward
+            >>> env = gymnasium.make_vec("Pendulum-v1", num_envs=1, vectorization_mode="sync",
+            ...     vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP})
+            >>> settings = PPOSettings(learning_rate=1e-3, learning_rate_end=0.0)
+            >>> trainer = PPOTrainer(env, [0], EnvReward(), settings, total_timesteps=4000)
+            >>> trainer.num_timesteps = 1000
+            >>> round(trainer.learning_rate(), 6)
+            0.00075
+        """
+        start, end = self.settings.learning_rate, self.settings.learning_rate_end
+        if end is None or self.total_timesteps is None:
+            return start
+        progress = min(1.0, self.num_timesteps / self.total_timesteps)
+        return start + (end - start) * progress
 
     # -- acting ------------------------------------------------------------------------------
 
@@ -749,6 +789,7 @@ class PPOTrainer:
             Per-agent statistics, also kept in :attr:`last_update`.
         """
         settings, agents = self.settings, self.agents
+        self.optimizer.lr = self.learning_rate()
         size = settings.n_steps * settings.n_envs
         data = [
             _agent_major(x)
@@ -902,7 +943,9 @@ def train_ppo_batch(
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise LearnerError(f"steps must be a positive number of env steps, received {steps!r}")
     env = make_env(len(seeds) * settings.n_envs)
-    trainer = PPOTrainer(env, seeds, shaper, settings, signal_map, partial_length, sliding)
+    trainer = PPOTrainer(
+        env, seeds, shaper, settings, signal_map, partial_length, sliding, total_timesteps=steps
+    )
     return trainer.learn(steps, callback)
 
 

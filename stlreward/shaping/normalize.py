@@ -96,10 +96,19 @@ class ReturnStdRewards:
     reward is divided — Gymnasium's ``RunningMeanStd`` rule, prior included (mean 0, variance 1,
     weight 1e-4), one sample at a time.
 
+    With ``memory``, the count of samples stops growing at ``memory``: the mean and variance
+    then forget at the rate ``1 / (memory + 1)`` per step, an exponential moving average over
+    about the last ``memory`` steps of each sub-environment. Without it, the returns of a
+    policy's first, crashing episodes (terminal rewards thousands of times an ordinary step's)
+    keep the variance high for the rest of training, and the rewards of a policy that has
+    learnt to fly shrink towards zero.
+
     Args:
         num_envs: sub-environments, each with its own statistics.
         gamma: the discount of the return (the learner's γ).
         epsilon: keeps the division away from zero while the variance is near 0.
+        memory: None: every step weighs alike (Gymnasium's ``NormalizeReward``); a number
+            of steps: the statistics' time constant, per sub-environment.
 
     Example:
         >>> import numpy as np
@@ -109,13 +118,17 @@ class ReturnStdRewards:
         3.0
     """
 
-    def __init__(self, num_envs: int, gamma: float, epsilon: float = 1e-8) -> None:
+    def __init__(
+        self, num_envs: int, gamma: float, epsilon: float = 1e-8, memory: float | None = None
+    ) -> None:
         if num_envs < 1 or not 0 <= gamma <= 1 or not epsilon > 0:
             raise ShapingError(
                 f"need num_envs >= 1, 0 <= gamma <= 1, epsilon > 0; received {num_envs}, "
                 f"{gamma}, {epsilon}"
             )
-        self.gamma, self.epsilon = float(gamma), float(epsilon)
+        if memory is not None and not (math.isfinite(memory) and memory >= 1):
+            raise ShapingError(f"memory must be at least 1 step or None, received {memory!r}")
+        self.gamma, self.epsilon, self.memory = float(gamma), float(epsilon), memory
         self.returns = np.zeros(num_envs)
         self.count = np.full(num_envs, 1e-4)  # Gymnasium's prior: weight 1e-4 on N(0, 1)
         self.mean = np.zeros(num_envs)
@@ -136,6 +149,8 @@ class ReturnStdRewards:
             env = envs[index]
             g = self.returns[env] = self.gamma * self.returns[env] + rewards[index]
             count = self.count[env]
+            if self.memory is not None:
+                count = np.minimum(count, self.memory)
             delta, total = g - self.mean[env], count + 1
             self.mean[env] += delta / total
             self.var[env] = (self.var[env] * count + delta**2 * count / total) / total
@@ -145,7 +160,8 @@ class ReturnStdRewards:
         return out
 
     def __repr__(self) -> str:
-        return f"ReturnStdRewards(gamma={self.gamma:g})"
+        memory = "" if self.memory is None else f", memory={self.memory:g}"
+        return f"ReturnStdRewards(gamma={self.gamma:g}{memory})"
 
 
 def _by_occurrence(envs: NDArray[np.intp]) -> list[NDArray[np.intp]]:

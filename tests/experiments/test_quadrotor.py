@@ -25,6 +25,7 @@ from stlreward.experiments.quadrotor import (
     QuadrotorConfig,
 )
 from stlreward.experiments.report import TrainingCurve, _training_curves
+from stlreward.experiments.runner import NoRunsError
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
 
@@ -380,3 +381,60 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     result = json.loads((tmp_path / "vanilla__seed0" / "result.json").read_text())["result"]
     assert result["flight_time"] > 1.5 * untrained["flight_time"].mean()
     assert result["final_distance"] < 0.5 * untrained["final_distance"].mean()
+
+
+def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_results(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Killed in its third update and started again, a batch resumes from the checkpoint of
+    its second rollout: its logs and results are those of a batch that never stopped."""
+    design = json.loads(json.dumps(quadrotor.LEARNING_DESIGN))
+    design["env"]["max_speed"] = 0.3  # episodes end within the run
+    design["learner"].update(n_envs=4, n_steps=64, batch_size=128, n_epochs=1)
+    config = from_mapping(
+        QuadrotorConfig,
+        {
+            **design,
+            "arms": ["bhnr"],
+            "seeds": 2,
+            "steps": 1024,
+            "workers": 1,
+            "evaluation": {"episodes": 2, "every": 512, "trajectories": 1},
+        },
+    )
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    quadrotor.CASE_STUDY.run_experiment(config, straight, quiet=True)
+
+    monkeypatch.setattr(quadrotor, "CHECKPOINT_EVERY_S", 0.0)  # a checkpoint before each rollout
+    update, calls = quadrotor.PPOTrainer.update, []
+
+    def killed_in_the_third(trainer: quadrotor.PPOTrainer, rollout: object) -> object:
+        calls.append(trainer.num_timesteps)
+        if len(calls) == 3 and not hasattr(trainer, "survived"):
+            raise RuntimeError("killed")
+        return update(trainer, rollout)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(quadrotor.PPOTrainer, "update", killed_in_the_third)
+    with pytest.raises(NoRunsError):  # every run of the batch failed
+        quadrotor.CASE_STUDY.run_experiment(config, resumed, quiet=True)
+    run = resumed / "bhnr__seed1"
+    assert (run / "failed.json").exists()
+    assert not (run / "result.json").exists()
+    assert (resumed / "bhnr__seed0" / "checkpoint.pkl").exists()
+    calls.clear()
+    monkeypatch.setattr(quadrotor.PPOTrainer, "survived", True, raising=False)
+    quadrotor.CASE_STUDY.run_experiment(config, resumed, quiet=True)
+    assert calls == [768, 1024]  # the first two updates came from the checkpoint
+
+    timing = {"train_steps_per_s"}
+    for seed in (0, 1):
+        a, b = straight / f"bhnr__seed{seed}", resumed / f"bhnr__seed{seed}"
+        first, second = (json.loads((d / "result.json").read_text())["result"] for d in (a, b))
+        assert {k: v for k, v in first.items() if k not in timing} == {
+            k: v for k, v in second.items() if k not in timing
+        }
+        for name in ("episodes.csv", "eval.csv", "rollouts.csv", "stl.csv"):
+            assert (a / name).read_text() == (b / name).read_text(), name
+        with np.load(a / "trajectories.npz") as x, np.load(b / "trajectories.npz") as y:
+            assert all(np.array_equal(x[key], y[key], equal_nan=True) for key in x.files)
+        assert not list(b.glob("checkpoint.*"))  # removed once the batch finished

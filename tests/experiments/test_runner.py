@@ -16,6 +16,7 @@ import pytest
 from stlreward.experiments.runner import (
     FAILED_FILE,
     RESULT_FILE,
+    BatchCheckpoint,
     ExperimentError,
     RunContext,
     RunSpec,
@@ -204,3 +205,44 @@ def test_batches_group_seeds_and_with_across_arms_deal_arms_to_idle_workers() ->
     assert sorted(s.run_id for b in group_runs(across, todo, 4) for s in b) == sorted(
         s.run_id for s in todo
     )
+
+
+@in_batches(lambda spec: True)
+def count_in_checkpoints(specs: list[RunSpec], contexts: list[RunContext]) -> list[dict]:
+    """Counts to 3 in a checkpointed batch; fails at 2 where ``params["fail"]`` (once)."""
+    checkpoint = BatchCheckpoint(contexts, every_s=0.0)
+    state = checkpoint.load() or {"count": 0, "starts": 0}
+    state["starts"] += 1
+    while state["count"] < 3:
+        checkpoint.save(state)
+        if state["count"] == 2 and specs[0].params.get("fail") and state["starts"] == 1:
+            raise RuntimeError("killed")
+        state["count"] += 1
+    checkpoint.remove()
+    return [{"count": state["count"], "starts": state["starts"]} for _ in specs]
+
+
+def test_a_checkpointed_batch_continues_and_serves_only_its_own_runs(tmp_path: Path) -> None:
+    runs = specs(2, fail=True)
+    assert run_all(runs, count_in_checkpoints, tmp_path, quiet=True) == []
+    marked = tmp_path / runs[1].run_id
+    assert (marked / FAILED_FILE).exists()
+    assert (marked / "checkpoint.json").exists()
+    records = run_all(runs, count_in_checkpoints, tmp_path, quiet=True)
+    assert [r["result"] for r in records] == [{"count": 3, "starts": 2}] * 2  # it continued
+    assert not list(tmp_path.glob("*/checkpoint.*"))
+
+    # a checkpoint of two runs is no checkpoint of one of them: that batch starts afresh
+    other = tmp_path / "other"
+    assert run_all(runs, count_in_checkpoints, other, quiet=True) == []
+    (other / runs[1].run_id / "log.csv").write_text("left over")
+    # started afresh, it fails again at 2 (a batch that continued would finish)
+    assert run_all(runs[1:], count_in_checkpoints, other, quiet=True) == []
+    assert not (other / runs[1].run_id / "log.csv").exists()  # its folder was cleared
+
+    # the same run with other settings does not keep the folder of the checkpointed one
+    changed = [RunSpec(s.experiment, s.arm, s.seed, {"fail": False}) for s in runs]
+    contexts = [RunContext(s, other / s.run_id) for s in runs]
+    BatchCheckpoint(contexts).save({"count": 2, "starts": 1})
+    records = run_all(changed, count_in_checkpoints, other, quiet=True)
+    assert [r["result"] for r in records] == [{"count": 3, "starts": 1}] * 2

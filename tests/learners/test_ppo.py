@@ -470,3 +470,36 @@ def test_bad_settings_and_environments_are_refused() -> None:
     trainer = PPOTrainer(_pendulums(1), [0], EnvReward(), PPOSettings())
     with pytest.raises(LearnerError, match=r"shape \(1, B, 3\)"):
         trainer.act(np.zeros((2, 4, 3)))
+
+
+def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> None:
+    from stable_baselines3.common.utils import get_linear_fn
+
+    settings = PPOSettings(n_envs=2, n_steps=8, batch_size=16, n_epochs=1, learning_rate=1e-3)
+    scheduled = PPOSettings(**{**settings.__dict__, "learning_rate_end": 0.0})
+    budget = 4 * 16  # four rollouts of 2 × 8 steps
+    sb3_schedule = get_linear_fn(1e-3, 0.0, 1.0)
+    trainer = PPOTrainer(_pendulums(2), [3], EnvReward(), scheduled, total_timesteps=budget)
+    seen = []
+    while trainer.num_timesteps < budget:
+        before = copy.deepcopy(trainer.policy.state_dict())
+        trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
+        seen.append(trainer.optimizer.lr)
+        # SB3 reads progress_remaining = 1 - num_timesteps / total after the rollout
+        assert trainer.optimizer.lr == pytest.approx(
+            sb3_schedule(1 - trainer.num_timesteps / budget)
+        )
+        moved = any(
+            not torch.equal(before[name], value)
+            for name, value in trainer.policy.state_dict().items()
+        )
+        assert moved == (trainer.optimizer.lr > 0)  # the last update, at lr 0, changes nothing
+    assert seen == sorted(seen, reverse=True)
+    assert seen[-1] == 0.0
+    constant = PPOTrainer(_pendulums(2), [3], EnvReward(), settings)
+    constant.update(constant.collect_rollout())  # type: ignore[arg-type]
+    assert constant.optimizer.lr == 1e-3
+    with pytest.raises(LearnerError, match="total_timesteps"):
+        PPOTrainer(_pendulums(2), [3], EnvReward(), scheduled)
+    with pytest.raises(LearnerError, match="learning_rate_end"):
+        PPOSettings(learning_rate_end=-1.0)

@@ -72,6 +72,45 @@ def test_return_std_keeps_sub_environments_apart_and_signs() -> None:
     assert (np.sign(out) == np.sign(rewards)).all()
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=1, max_size=40), st.integers(1, 50))
+def test_return_std_with_memory_is_an_exponential_average_of_the_returns(
+    rewards: list[float], memory: int
+) -> None:
+    """Up to ``memory`` steps it is the plain rule; after, each step weighs 1 / (memory + 1)."""
+    rule = ReturnStdRewards(num_envs=1, gamma=0.5, memory=memory)
+    out = rule(
+        np.zeros(len(rewards), dtype=np.intp), np.array(rewards), np.zeros(len(rewards), bool)
+    )
+    mean, var, count, g = 0.0, 1.0, 1e-4, 0.0
+    for k, reward in enumerate(rewards):
+        g = 0.5 * g + reward
+        count = min(count, memory)
+        delta, total = g - mean, count + 1
+        mean, var = mean + delta / total, (var * count + delta**2 * count / total) / total
+        count = total
+        assert out[k] == pytest.approx(reward / np.sqrt(var + 1e-8), rel=1e-9, abs=1e-12)
+    plain = ReturnStdRewards(num_envs=1, gamma=0.5)
+    head = min(len(rewards), memory)
+    np.testing.assert_allclose(
+        out[:head],
+        plain(np.zeros(head, dtype=np.intp), np.array(rewards[:head]), np.zeros(head, bool)),
+    )
+
+
+def test_return_std_with_memory_forgets_the_first_crashes() -> None:
+    """Crash-sized rewards, then ordinary ones: with memory the scale follows the ordinary
+    returns again; without, the crashes keep the ordinary rewards near zero."""
+    rewards = np.concatenate([np.full(100, -1000.0), np.full(5000, -0.01)])
+    ends = np.zeros(len(rewards), dtype=bool)
+    ends[9::10] = True  # ten-step episodes
+    envs = np.zeros(len(rewards), dtype=np.intp)
+    forgetting = ReturnStdRewards(1, 0.99, memory=200)(envs, rewards, ends)
+    plain = ReturnStdRewards(1, 0.99)(envs, rewards, ends)
+    assert abs(plain[-1]) < 1e-4
+    assert abs(forgetting[-1]) > 100 * abs(plain[-1])
+
+
 def test_affine_to_range_maps_the_ends() -> None:
     rule = AffineRewards.to_range((0.0, 1.0), (-10.0, 1.0))
     out = rule(np.zeros(3, dtype=np.intp), np.array([0.0, 0.5, 1.0]), np.zeros(3, dtype=bool))
@@ -85,6 +124,7 @@ def test_affine_to_range_maps_the_ends() -> None:
         (lambda: AffineRewards.to_range((0.0, np.inf), (0.0, 1.0)), "ranges must be finite"),
         (lambda: ReturnStdRewards(num_envs=0, gamma=0.9), "num_envs >= 1"),
         (lambda: ReturnStdRewards(num_envs=1, gamma=1.5), "gamma <= 1"),
+        (lambda: ReturnStdRewards(num_envs=1, gamma=0.9, memory=0.5), "memory must be"),
     ],
 )
 def test_bad_normalisation_settings_are_refused(make: object, message: str) -> None:

@@ -70,7 +70,11 @@ def main() -> None:
         learner.ppo_settings(),
         q.SIGNALS,
         config.shaping.partial_length,
-        normalize=ReturnStdRewards(total, learner.gamma) if learner.normalize_rewards else None,
+        normalize=(
+            ReturnStdRewards(total, learner.gamma, memory=learner.reward_norm_memory)
+            if learner.normalize_rewards
+            else None
+        ),
     )
     print(f"[{args.tag}] {design}", flush=True)
     start, next_report = time.perf_counter(), args.every
