@@ -75,6 +75,7 @@ def main() -> None:
             if learner.normalize_rewards
             else None
         ),
+        total_timesteps=args.steps,
     )
     print(f"[{args.tag}] {design}", flush=True)
     start, next_report = time.perf_counter(), args.every
