@@ -25,8 +25,9 @@ Each run logs its training episodes (``episodes.csv``: the return under reward (
 the arm), its rollouts (``rollouts.csv``: the mean per step of its own reward and of (6)),
 periodic evaluations (``eval.csv``), per rollout the delivered rewards and the binding share of
 each conjunct of its spec (``stl.csv``, :class:`~stlreward.experiments._sb3.SpecLog`),
-TensorBoard scalars (``tb/``) and the final evaluation's
-paths (``trajectories.npz``), and returns the final evaluation's metrics on fixed held-out
+TensorBoard scalars (``tb/``), the final evaluation's paths (``trajectories.npz``) and the
+trained policy (``policy.pt``, :meth:`stlreward.learners.ppo.PPOAgent.load`; SB3's
+``model.zip`` on the SB3 path), and returns the final evaluation's metrics on fixed held-out
 goals.
 """
 
@@ -544,6 +545,7 @@ def train_vectorized(
     for k, context in enumerate(contexts):
         write_rows(context.dir / "eval.csv", rows[k])
         _save_trajectories(context.dir / "trajectories.npz", episodes[k], evaluation.trajectories)
+        trainer.agent(k).save(context.dir / "policy.pt")
         results.append(
             _result(
                 rows[k],
@@ -671,6 +673,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     write_rows(context.dir / "eval.csv", progress.rows)
     SpecLog.write_records(context.dir, spec_log.records)
     _save_trajectories(context.dir / "trajectories.npz", episodes, evaluation.trajectories)
+    model.save(context.dir / "model.zip")
     return _result(
         progress.rows,
         final,

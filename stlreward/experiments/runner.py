@@ -295,10 +295,13 @@ class BatchCheckpoint:
         self._last = time.monotonic()
 
     def remove(self) -> None:
-        """Delete the checkpoint (call it once the batch's results are in hand)."""
+        """Delete the checkpoint (call it once the batch's results are in hand), with any
+        half-written one of an attempt killed while saving."""
         for context in self.contexts:
             (context.dir / CHECKPOINT_MARK).unlink(missing_ok=True)
         self.path.unlink(missing_ok=True)
+        for partial in self.path.parent.glob(f".{self.path.name}.*.tmp"):
+            partial.unlink(missing_ok=True)
 
 
 def _holds_checkpoint(run_dir: Path, spec: RunSpec) -> bool:
@@ -609,7 +612,9 @@ def run_all(
         log.line(f"all {len(specs)} runs already finished in {root}")
         return finished
     backend = backend if backend is not None else LocalBackend(workers)
-    log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({backend})")
+    resuming = sum(_holds_checkpoint(root / spec.run_id, spec) for spec in todo)
+    where = f", {resuming} of them from a checkpoint" if resuming else ""
+    log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({backend}){where}")
     runs = backend.execute(function, todo, root, log)
     try:
         for spec, record in runs:

@@ -47,9 +47,13 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
+import pickle
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -74,6 +78,7 @@ __all__ = [
     "BatchedActorCritic",
     "BatchedAdam",
     "EpisodeRecord",
+    "PPOAgent",
     "PPOSettings",
     "PPOTrainer",
     "Rollout",
@@ -339,6 +344,111 @@ class BatchedAdam:
         self.steps = steps
 
 
+class PPOAgent:
+    """One agent of a :class:`PPOTrainer`, on its own: its policy, to act, save and load.
+
+    What it keeps is what acting needs: the mean network and ``log_std``, the observation
+    statistics (if the agent normalised observations) and the action bounds. The file
+    :meth:`save` writes holds tensors, numbers and strings only, so :meth:`load` reads it with
+    ``torch.load(weights_only=True)``, which runs no code from the file.
+
+    Example:
+        >>> import gymnasium
+        >>> from stlreward.shaping import EnvReward
+        >>> env = gymnasium.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync",
+        ...     vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP})
+        >>> trainer = PPOTrainer(env, [0, 1], EnvReward(), PPOSettings())
+        >>> agent = trainer.agent(1)
+        >>> action, _ = agent.predict(np.zeros(3, np.float32))
+        >>> action.shape
+        (1,)
+    """
+
+    FORMAT = "stlreward.PPOAgent/1"
+
+    def __init__(
+        self,
+        settings: PPOSettings,
+        policy: BatchedActorCritic,
+        obs_stats: tuple[torch.Tensor, torch.Tensor] | None,
+        low: NDArray[np.float32],
+        high: NDArray[np.float32],
+    ) -> None:
+        self.settings, self.policy, self.obs_stats = settings, policy, obs_stats
+        self.low, self.high = low, high
+        self.obs_dim = int(policy.pi.sizes[0])
+
+    @torch.no_grad()
+    def predict(
+        self, obs: NDArray[Any], deterministic: bool = True
+    ) -> tuple[NDArray[np.float32], None]:
+        """SB3's ``predict``: actions for observations ``(obs_dim,)`` or ``(B, obs_dim)``,
+        clipped to the action bounds; a sample from torch's global generator unless
+        ``deterministic``."""
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+        single = x.dim() == 1
+        if x.shape[-1] != self.obs_dim or x.dim() not in (1, 2):
+            raise LearnerError(
+                f"predict needs observations of shape ({self.obs_dim},) or (B, {self.obs_dim}), "
+                f"received {tuple(x.shape)}"
+            )
+        x = x.reshape(1, -1, self.obs_dim)
+        if self.obs_stats is not None:
+            mean, std = self.obs_stats
+            x = torch.clamp((x - mean) / std, -10.0, 10.0)
+        actions = self.policy.pi(x)
+        if not deterministic:
+            actions = actions + torch.randn_like(actions) * self.policy.log_std.exp()
+        clipped: NDArray[np.float32] = np.clip(actions[0].numpy(), self.low, self.high)
+        return (clipped[0] if single else clipped), None
+
+    def save(self, path: str | Path) -> None:
+        """Write the agent to ``path`` atomically (a file :meth:`load` reads)."""
+        target = Path(path)
+        data = {
+            "format": self.FORMAT,
+            "settings": dataclasses.asdict(self.settings),
+            "action_dim": int(self.policy.log_std.shape[-1]),
+            "state": self.policy.state_dict(),
+            "obs_stats": None if self.obs_stats is None else list(self.obs_stats),
+            "low": torch.from_numpy(np.asarray(self.low)),
+            "high": torch.from_numpy(np.asarray(self.high)),
+        }
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        torch.save(data, tmp)
+        os.replace(tmp, target)
+
+    @classmethod
+    def load(cls, path: str | Path) -> PPOAgent:
+        """The agent :meth:`save` wrote to ``path``.
+
+        Raises:
+            LearnerError: the file is not such an agent.
+        """
+        try:
+            data = torch.load(path, weights_only=True)
+            if data.get("format") != cls.FORMAT:
+                raise KeyError("format")
+            values = dict(data["settings"])
+            for name in ("pi_arch", "vf_arch"):
+                values[name] = tuple(values[name])
+            settings = PPOSettings(**values)
+            state = data["state"]
+            obs_dim = int(state["pi.weights.0"].shape[1])
+            policy = BatchedActorCritic(obs_dim, int(data["action_dim"]), [0], settings)
+            policy.load_state_dict(state)
+        except (KeyError, TypeError, AttributeError, RuntimeError, pickle.UnpicklingError) as error:
+            raise LearnerError(f"{path} holds no saved PPOAgent ({error})") from error
+        stats = data["obs_stats"]
+        return cls(
+            settings,
+            policy,
+            None if stats is None else (stats[0], stats[1]),
+            data["low"].numpy(),
+            data["high"].numpy(),
+        )
+
+
 # ----------------------------------------------------------------------------------------------
 # Rollouts and GAE
 
@@ -583,6 +693,22 @@ class PPOTrainer:
             return start
         progress = min(1.0, self.num_timesteps / self.total_timesteps)
         return start + (end - start) * progress
+
+    def agent(self, k: int) -> PPOAgent:
+        """Agent k's policy on its own (a copy: training on does not change it)."""
+        if not 0 <= k < self.agents:
+            raise LearnerError(f"agent {k} is not one of the {self.agents} agents")
+        policy = BatchedActorCritic(self.obs_dim, self.action_dim, [self.seeds[k]], self.settings)
+        policy.load_state_dict(
+            {name: value[k : k + 1].clone() for name, value in self.policy.state_dict().items()}
+        )
+        stats = None
+        if self.obs_rms is not None:
+            stats = (
+                torch.from_numpy(self.obs_rms.mean[k].astype(np.float32)),
+                torch.from_numpy(np.sqrt(self.obs_rms.var[k] + 1e-8).astype(np.float32)),
+            )
+        return PPOAgent(self.settings, policy, stats, self.low.copy(), self.high.copy())
 
     # -- acting ------------------------------------------------------------------------------
 

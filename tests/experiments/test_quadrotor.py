@@ -26,6 +26,7 @@ from stlreward.experiments.quadrotor import (
 )
 from stlreward.experiments.report import TrainingCurve, _training_curves
 from stlreward.experiments.runner import NoRunsError
+from stlreward.learners.ppo import PPOAgent
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
 
@@ -196,6 +197,18 @@ def test_tiny_experiment_writes_runs_figures_and_report(tmp_path: Path) -> None:
         with np.load(run / "trajectories.npz") as data:
             assert data["positions"].shape == (2, 1001, 3)
             assert data["goals"].shape == (2, 3)
+        # the saved policy flies the final evaluation again, to the same place
+        again = quadrotor.episode_metrics(
+            quadrotor.rollout(
+                PPOAgent.load(run / "policy.pt"),
+                config.evaluation,
+                config.env,
+                config.learner.gamma,
+            )
+        )
+        np.testing.assert_allclose(
+            again["final_distance"], result["eval_final_distance"], rtol=1e-5
+        )
         assert list((run / "tb").glob("run_*/events.out.tfevents.*"))
     # vanilla learns from reward (6) itself; bhnr from robustness values hundreds of times larger
     assert scales["vanilla"] == pytest.approx(1.0, rel=1e-5)
@@ -223,6 +236,7 @@ def test_the_sb3_implementation_writes_the_same_run_files(tmp_path: Path) -> Non
         [
             "episodes.csv",
             "eval.csv",
+            "model.zip",
             "result.json",
             "rollouts.csv",
             "status.json",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -228,8 +229,13 @@ def test_a_checkpointed_batch_continues_and_serves_only_its_own_runs(tmp_path: P
     marked = tmp_path / runs[1].run_id
     assert (marked / FAILED_FILE).exists()
     assert (marked / "checkpoint.json").exists()
-    records = run_all(runs, count_in_checkpoints, tmp_path, quiet=True)
+    (tmp_path / runs[0].run_id / ".checkpoint.pkl.123.tmp").write_bytes(b"half")  # killed mid-save
+    stream = io.StringIO()
+    records = run_all(runs, count_in_checkpoints, tmp_path, stream=stream)
+    assert "2 of 2 runs to do" in stream.getvalue()
+    assert "2 of them from a checkpoint" in stream.getvalue()
     assert [r["result"] for r in records] == [{"count": 3, "starts": 2}] * 2  # it continued
+    assert not list(tmp_path.glob("*/.checkpoint.pkl.*"))
     assert not list(tmp_path.glob("*/checkpoint.*"))
 
     # a checkpoint of two runs is no checkpoint of one of them: that batch starts afresh

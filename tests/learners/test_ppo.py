@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -18,6 +19,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from stlreward.learners.batched import LearnerError
 from stlreward.learners.ppo import (
+    PPOAgent,
     PPOSettings,
     PPOTrainer,
     Rollout,
@@ -503,3 +505,31 @@ def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> N
         PPOTrainer(_pendulums(2), [3], EnvReward(), scheduled)
     with pytest.raises(LearnerError, match="learning_rate_end"):
         PPOSettings(learning_rate_end=-1.0)
+
+
+def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
+    tmp_path: Path,
+) -> None:
+    settings = PPOSettings(
+        n_envs=2, n_steps=8, batch_size=16, n_epochs=2, normalize_observations=True
+    )
+    trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
+    trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
+    obs = np.random.default_rng(0).normal(size=(2, 7, 3)).astype(np.float32) * 3
+    in_batch = trainer.act(obs, deterministic=True)
+    agent = trainer.agent(1)
+    np.testing.assert_allclose(agent.predict(obs[1])[0], in_batch[1], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(agent.predict(obs[1, 0])[0], in_batch[1, 0], rtol=1e-5, atol=1e-6)
+    agent.save(tmp_path / "policy.pt")
+    loaded = PPOAgent.load(tmp_path / "policy.pt")
+    np.testing.assert_array_equal(loaded.predict(obs[1])[0], agent.predict(obs[1])[0])
+    assert loaded.settings == settings
+    trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
+    np.testing.assert_array_equal(agent.predict(obs[1])[0], loaded.predict(obs[1])[0])  # a copy
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(LearnerError, match="holds no saved PPOAgent"):
+        PPOAgent.load(tmp_path / "other.pt")
+    with pytest.raises(LearnerError, match=r"shape \(3,\) or \(B, 3\)"):
+        agent.predict(np.zeros((2, 4)))
+    with pytest.raises(LearnerError, match="agent 2 is not one of the 2"):
+        trainer.agent(2)
