@@ -367,6 +367,9 @@ LEARNING_DESIGN: dict[str, Any] = {
         "log_std_init": -1.0,
         "normalize_observations": True,
         "normalize_rewards": True,
+        # a return std over about the last 2 000 steps of each sub-env: the first episodes'
+        # crash values (terminal -12 100) no longer shrink a flying policy's rewards to nothing
+        "reward_norm_memory": 2000,
     },
     # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
     "shaping": {

@@ -371,11 +371,11 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     tmp_path: Path,
 ) -> None:
     """3M env steps of one vanilla seed on the design (about 15 minutes on one core): on the 20
-    held-out episodes the policy stays in the air and inside the region longer, and ends at
-    less than half the untrained policy's distance from its goal (the untrained policy's mean
-    action is about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away).
-    The ablation's two seeds ended at 0.18 and 0.21 m at 3M (docs/results/quadrotor.md);
-    holding 5 cm needs more."""
+    held-out episodes the policy stays in the air and inside the region longer, ends at less
+    than a tenth of the untrained policy's distance from its goal (the untrained policy's mean
+    action is about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away),
+    and reaches some goals. In the 10-seed run of the design every seed did at 3M: 0.065 to
+    0.22 m, success 10 to 65 % (docs/results/quadrotor.md)."""
     design = quadrotor.learning_design()
     config = dataclasses.replace(
         design,
@@ -394,7 +394,8 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     quadrotor.CASE_STUDY.run_experiment(config, tmp_path, quiet=True)
     result = json.loads((tmp_path / "vanilla__seed0" / "result.json").read_text())["result"]
     assert result["flight_time"] > 1.5 * untrained["flight_time"].mean()
-    assert result["final_distance"] < 0.5 * untrained["final_distance"].mean()
+    assert result["final_distance"] < 0.1 * untrained["final_distance"].mean()
+    assert result["success"] > 0
 
 
 def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_results(
