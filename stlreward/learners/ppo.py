@@ -427,8 +427,11 @@ class PPOAgent:
         """
         try:
             data = torch.load(path, weights_only=True)
-            if data.get("format") != cls.FORMAT:
-                raise KeyError("format")
+        except (RuntimeError, pickle.UnpicklingError) as error:
+            raise LearnerError(f"{path} holds no saved PPOAgent ({error})") from error
+        if not isinstance(data, dict) or data.get("format") != cls.FORMAT:
+            raise LearnerError(f"{path} holds no saved PPOAgent (its format is not {cls.FORMAT})")
+        try:
             values = dict(data["settings"])
             for name in ("pi_arch", "vf_arch"):
                 values[name] = tuple(values[name])
@@ -437,7 +440,7 @@ class PPOAgent:
             obs_dim = int(state["pi.weights.0"].shape[1])
             policy = BatchedActorCritic(obs_dim, int(data["action_dim"]), [0], settings)
             policy.load_state_dict(state)
-        except (KeyError, TypeError, AttributeError, RuntimeError, pickle.UnpicklingError) as error:
+        except (KeyError, TypeError, RuntimeError) as error:
             raise LearnerError(f"{path} holds no saved PPOAgent ({error})") from error
         stats = data["obs_stats"]
         return cls(

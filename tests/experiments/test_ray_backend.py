@@ -128,7 +128,9 @@ def test_a_killed_ray_driver_resumes_without_losing_or_duplicating_runs(
         start_new_session=True,
         cwd=ROOT,
     )
-    deadline = time.time() + 60
+    # a generous wait: on a loaded machine the driver takes long to import and connect, and the
+    # loop ends as soon as two runs are finished
+    deadline = time.time() + 300
     while len(finished(tmp_path)) < 2 and time.time() < deadline:
         time.sleep(0.05)
     os.killpg(driver.pid, signal.SIGKILL)
