@@ -511,9 +511,6 @@ def train_vectorized(
     start, logged = time.perf_counter(), 0
     try:
         while trainer.num_timesteps < config.steps:
-            for episode in trainer.episodes[logged:]:
-                logs[episode.agent].write(episode.step, episode.length, episode.env_return)
-            logged = len(trainer.episodes)
             if checkpoint.due():
                 run.seconds += time.perf_counter() - start
                 start = time.perf_counter()
@@ -521,6 +518,10 @@ def train_vectorized(
             rollout = trainer.collect_rollout(on_step)
             assert rollout is not None  # on_step never stops training
             trainer.update(rollout)
+            # every episode so far (a resumed batch's file starts empty, so it gets them all)
+            for episode in trainer.episodes[logged:]:
+                logs[episode.agent].write(episode.step, episode.length, episode.env_return)
+            logged = len(trainer.episodes)
             spec_log.record(trainer.num_timesteps)  # one window per rollout
             env.goal_scale = config.env.goal_scale(trainer.num_timesteps)  # the next episodes'
             record = trainer.rollouts[-1]
@@ -535,8 +536,6 @@ def train_vectorized(
                 boards[k].add_scalar("rollout/reward", float(record.reward[k]), record.step)
                 write_rows(context.dir / "rollouts.csv", rollout_rows[k])
                 context.progress(trainer.num_timesteps, config.steps)
-        for episode in trainer.episodes[logged:]:
-            logs[episode.agent].write(episode.step, episode.length, episode.env_return)
     finally:
         for log, board in zip(logs, boards, strict=True):
             log.close()

@@ -449,13 +449,14 @@ Canonical = Callable[[Mapping[str, Any]], Mapping[str, Any]]
 
 def _prepare(
     specs: Sequence[RunSpec], out: Path, canonical: Canonical | None = None
-) -> tuple[list[dict[str, Any]], list[RunSpec]]:
-    """Split specs into finished records and runs to do; clear leftovers of unfinished runs."""
+) -> tuple[list[dict[str, Any]], list[RunSpec], int]:
+    """Split specs into finished records and runs to do; clear leftovers of unfinished runs,
+    but for those a checkpoint of their batch continues (their count is the third value)."""
     ids = [spec.run_id for spec in specs]
     duplicates = sorted({i for i in ids if ids.count(i) > 1})
     if duplicates:
         raise ExperimentError(f"two runs share the folder name {duplicates[0]!r}")
-    finished, todo = [], []
+    finished, todo, resuming = [], [], 0
     for spec in specs:
         run_dir = out / spec.run_id
         record = load_record(run_dir)
@@ -475,12 +476,13 @@ def _prepare(
             continue
         if _holds_checkpoint(run_dir, spec):
             (run_dir / FAILED_FILE).unlink(missing_ok=True)  # its batch continues from there
+            resuming += 1
         else:
             if run_dir.exists():
                 shutil.rmtree(run_dir)  # an unfinished or failed attempt: start it afresh
             run_dir.mkdir(parents=True)
         todo.append(spec)
-    return finished, todo
+    return finished, todo, resuming
 
 
 class Backend(abc.ABC):
@@ -606,13 +608,12 @@ def run_all(
     specs = list(specs)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    finished, todo = _prepare(specs, root, canonical)
+    finished, todo, resuming = _prepare(specs, root, canonical)
     log = RunLog(len(specs), len(finished), quiet, stream or sys.stderr)
     if not todo:
         log.line(f"all {len(specs)} runs already finished in {root}")
         return finished
     backend = backend if backend is not None else LocalBackend(workers)
-    resuming = sum(_holds_checkpoint(root / spec.run_id, spec) for spec in todo)
     where = f", {resuming} of them from a checkpoint" if resuming else ""
     log.line(f"{len(todo)} of {len(specs)} runs to do in {root} ({backend}){where}")
     runs = backend.execute(function, todo, root, log)

@@ -344,11 +344,26 @@ class BatchedAdam:
         self.steps = steps
 
 
+def _obs_scale(mean: NDArray[np.float64], var: NDArray[np.float64]) -> tuple[torch.Tensor, ...]:
+    """Running observation statistics as the ``(mean, std)`` tensors that standardise."""
+    return (
+        torch.from_numpy(mean.astype(np.float32)),
+        torch.from_numpy(np.sqrt(var + 1e-8).astype(np.float32)),
+    )
+
+
+def _standardized(obs: torch.Tensor, scale: Sequence[torch.Tensor]) -> torch.Tensor:
+    """SB3's ``VecNormalize`` of observations: ``clip((obs − mean) / std, ±10)``."""
+    mean, std = scale
+    return torch.clamp((obs - mean) / std, -10.0, 10.0)
+
+
 class PPOAgent:
     """One agent of a :class:`PPOTrainer`, on its own: its policy, to act, save and load.
 
-    What it keeps is what acting needs: the mean network and ``log_std``, the observation
-    statistics (if the agent normalised observations) and the action bounds. The file
+    What it keeps: the agent's actor-critic (acting uses its mean network and ``log_std``), the
+    observation statistics frozen when it was taken (if the agent normalised observations) and
+    the action bounds. The file
     :meth:`save` writes holds tensors, numbers and strings only, so :meth:`load` reads it with
     ``torch.load(weights_only=True)``, which runs no code from the file.
 
@@ -370,7 +385,7 @@ class PPOAgent:
         self,
         settings: PPOSettings,
         policy: BatchedActorCritic,
-        obs_stats: tuple[torch.Tensor, torch.Tensor] | None,
+        obs_stats: Sequence[torch.Tensor] | None,
         low: NDArray[np.float32],
         high: NDArray[np.float32],
     ) -> None:
@@ -394,8 +409,7 @@ class PPOAgent:
             )
         x = x.reshape(1, -1, self.obs_dim)
         if self.obs_stats is not None:
-            mean, std = self.obs_stats
-            x = torch.clamp((x - mean) / std, -10.0, 10.0)
+            x = _standardized(x, self.obs_stats)
         actions = self.policy.pi(x)
         if not deterministic:
             actions = actions + torch.randn_like(actions) * self.policy.log_std.exp()
@@ -707,10 +721,7 @@ class PPOTrainer:
         )
         stats = None
         if self.obs_rms is not None:
-            stats = (
-                torch.from_numpy(self.obs_rms.mean[k].astype(np.float32)),
-                torch.from_numpy(np.sqrt(self.obs_rms.var[k] + 1e-8).astype(np.float32)),
-            )
+            stats = _obs_scale(self.obs_rms.mean[k], self.obs_rms.var[k])
         return PPOAgent(self.settings, policy, stats, self.low.copy(), self.high.copy())
 
     # -- acting ------------------------------------------------------------------------------
@@ -855,9 +866,8 @@ class PPOTrainer:
         """What the policy sees of observations ``(S, B, obs_dim)``."""
         if self.obs_rms is None:
             return obs
-        mean = torch.from_numpy(self.obs_rms.mean[:, None, :].astype(np.float32))
-        std = torch.from_numpy(np.sqrt(self.obs_rms.var[:, None, :] + 1e-8).astype(np.float32))
-        return torch.clamp((obs - mean) / std, -10.0, 10.0)
+        scale = _obs_scale(self.obs_rms.mean[:, None, :], self.obs_rms.var[:, None, :])
+        return _standardized(obs, scale)
 
     def _shaped_rewards(
         self,
