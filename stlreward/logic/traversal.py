@@ -24,6 +24,7 @@ from stlreward.logic.ast import (
     Always,
     Component,
     Eventually,
+    Fall,
     Formula,
     Function,
     Historically,
@@ -32,13 +33,22 @@ from stlreward.logic.ast import (
     Once,
     Predicate,
     Previous,
+    Rise,
     Signal,
     Since,
     Truth,
     Until,
 )
 
-__all__ = ["children", "horizon", "map_predicates", "signals", "vector_signals", "walk"]
+__all__ = [
+    "children",
+    "horizon",
+    "looks_back",
+    "map_predicates",
+    "signals",
+    "vector_signals",
+    "walk",
+]
 
 
 def children(node: Node) -> tuple[Node, ...]:
@@ -89,6 +99,24 @@ def vector_signals(formula: Formula) -> frozenset[str]:
 def is_scalarising(node: Node) -> bool:
     """Whether ``node`` turns a vector into a number (``norm(v)`` or ``v[i]``)."""
     return isinstance(node, Component) or (isinstance(node, Function) and node.name == "norm")
+
+
+def looks_back(formula: Formula) -> bool:
+    """Whether the value of ``formula`` at t reads samples before t (a past operator, ``prev``,
+    ``rise`` or ``fall`` anywhere in it).
+
+    Without one, the value at t depends on the samples from t to the trace's end only, so a
+    window's values do not change when samples are put in front of it.
+
+    Example:
+        >>> from stlreward.logic import parse
+        >>> looks_back(parse("G(F[0,2](x > 0))")), looks_back(parse("G(x > 0 -> O[0,2](y > 0))"))
+        (False, True)
+    """
+    return any(
+        isinstance(node, Historically | Once | Since | Previous | Rise | Fall)
+        for node in walk(formula)
+    )
 
 
 def horizon(

@@ -64,6 +64,7 @@ from stlreward.logic.traversal import (
     children,
     horizon,
     is_scalarising,
+    looks_back,
     signals,
     vector_signals,
     walk,
@@ -93,6 +94,9 @@ class Plan:
         vectors: the names of the signals used as vectors (through ``norm`` or ``v[i]``).
         horizon: steps ahead of t the formula reads (None if unbounded); past operators read
             behind t, which this does not count.
+        looks_back: whether the value at t reads samples before t (a past operator, ``prev``,
+            ``rise`` or ``fall``); without one, samples put in front of a trace leave the
+            values of its own steps unchanged (every algebra's windows run from t on).
     """
 
     formula: Formula
@@ -101,6 +105,7 @@ class Plan:
     signals: tuple[str, ...]
     vectors: frozenset[str]
     horizon: int | None
+    looks_back: bool
     _constants: tuple[float, ...]
     _steps: tuple[Step, ...]
     # The register each sub-formula's value lands in (explain reads them after a run).
@@ -239,6 +244,7 @@ class _Compiler:
             signals=self.signals,
             vectors=self.vectors,
             horizon=self.horizons[self.formula],
+            looks_back=looks_back(self.formula),
             _constants=tuple(self.constants),
             _steps=tuple(self.steps),
             _slots={

@@ -64,22 +64,42 @@ class Batch:
         """The ``length`` samples ending at each of ``cells``: ``(len(cells), length, ...)``."""
         return self.history.window(self.env[cells], self.column[cells], length)
 
+    def aligned(self, cells: IntArray, lengths: IntArray) -> dict[str, FloatArray]:
+        """The ``lengths[i]`` samples ending at each of ``cells``, right-aligned in windows of
+        the longest length and padded in front with each window's first sample.
+
+        One evaluation of a spec that does not look back covers every length at once: row i's
+        values from column ``width - lengths[i]`` on are those of its own samples. (The padding
+        repeats a sample of the row, not older ring contents, so sums over windows of the
+        running-sum algebras stay in the magnitude of the row's own values.)
+        """
+        return self.history.aligned(self.env[cells], self.column[cells], lengths)
+
 
 class History:
     """Rings of shape ``(n_envs, capacity)`` holding each sub-environment's newest samples.
+
+    Args:
+        n_envs: sub-environments.
+        memory: samples kept per sub-environment (None: whole episodes, the rings grow).
+        payloads: keep the caller's payloads too (a reader of samples only does without).
 
     Attributes:
         count: ``(n,)`` samples written so far (the newest is in column ``(count-1) % capacity``).
         open: ``(n,)`` newest steps without a reward.
         length: ``(n,)`` samples of the current episode so far.
+        payloads: ``(n, capacity)`` objects, or None without payloads.
     """
 
-    def __init__(self, n_envs: int, memory: int | None) -> None:
+    def __init__(self, n_envs: int, memory: int | None, *, payloads: bool = True) -> None:
         self.n_envs = n_envs
         self.memory = memory
         self.capacity = _GROWABLE_START if memory is None else memory
         self.samples: dict[str, FloatArray] = {}
-        self.payloads = np.empty((n_envs, self.capacity), dtype=object)
+        self.payloads: NDArray[Any] | None = (
+            np.empty((n_envs, self.capacity), dtype=object) if payloads else None
+        )
+        self._grids: dict[tuple[int, ...], tuple[IntArray, IntArray]] = {}
         self.count = np.zeros(n_envs, dtype=np.intp)
         self.open = np.zeros(n_envs, dtype=np.intp)
         self.length = np.zeros(n_envs, dtype=np.intp)
@@ -87,56 +107,79 @@ class History:
     def extend(
         self,
         signals: Mapping[str, FloatArray],
-        payloads: NDArray[Any],
+        payloads: NDArray[Any] | None,
         active: NDArray[np.bool_],
         terminated: NDArray[np.bool_],
         truncated: NDArray[np.bool_],
         env_rewards: FloatArray,
     ) -> Batch:
         """Write a batch; every argument has leading shape ``(K, n)`` (signals ``(K, n, ...)``)."""
-        steps = np.cumsum(active, axis=0) - 1  # each cell's index among its env's new steps
+        every = bool(active.all())  # the usual case, with cheaper indexing below
+        if every:
+            ks, es = self._grid(active.shape)
+            steps = np.broadcast_to(np.arange(active.shape[0])[:, None], active.shape)
+            ended = terminated | truncated
+        else:
+            ks, es = np.nonzero(active)  # cells in time order
+            steps = np.cumsum(active, axis=0) - 1  # each cell's index among its env's steps
+            ended = (terminated | truncated) & active
         added = steps[-1] + 1
-        ended = (terminated | truncated) & active
         # Windows ending at a batch's first cells reach back `memory` samples, and those of a
         # whole-episode reward back to the episode's start: keep them from being overwritten.
         reach = self.length if self.memory is None else np.full(self.n_envs, self.memory)
         needed = int((np.maximum(reach, self.open) + added).max())
         while needed > self.capacity:
             self._grow()
-        ks, es = np.nonzero(active)  # cells in time order
-        columns = (self.count[es] + steps[ks, es]) % self.capacity
+        index = ks if every else steps[ks, es]
+        columns = (self.count[es] + index) % self.capacity
+
+        def cells(values: NDArray[Any]) -> NDArray[Any]:
+            """``values`` (leading shape ``(K, n)``) at the cells, in time order."""
+            return values.reshape(-1, *values.shape[2:]) if every else values[ks, es]
+
         for name, values in signals.items():
             ring = self.samples.get(name)
             if ring is None:
                 ring = np.zeros((self.n_envs, self.capacity, *values.shape[2:]))
                 self.samples[name] = ring
-            ring[es, columns] = values[ks, es]
-        self.payloads[es, columns] = payloads[ks, es]
+            ring[es, columns] = cells(values)
+        if self.payloads is not None and payloads is not None:
+            self.payloads[es, columns] = cells(payloads)
         # The step index of each env's last end before each cell (-1: none in this batch).
         ends = np.where(ended, steps, -1)
         before = np.vstack([np.full((1, self.n_envs), -1), np.maximum.accumulate(ends)[:-1]])
-        last_end = before[ks, es]
-        index = steps[ks, es]
+        last_end = cells(before)
         batch = Batch(
             history=self,
             env=es,
             column=columns,
             run=np.where(last_end >= 0, index - last_end - 1, self.open[es] + index),
             episode=np.where(last_end >= 0, index - last_end, self.length[es] + index + 1),
-            ended=ended[ks, es],
-            terminated=terminated[ks, es],
-            truncated=truncated[ks, es],
-            env_rewards=env_rewards[ks, es],
+            ended=cells(ended),
+            terminated=cells(terminated),
+            truncated=cells(truncated),
+            env_rewards=cells(env_rewards),
         )
         self.count += added
         self.open += added
         # An env's episode length after the batch is that of its last cell (0 if it ended).
-        last = np.zeros(self.n_envs, dtype=np.intp)
-        last[es] = np.arange(es.size)  # later cells overwrite earlier ones
-        stepped = added > 0
-        cell = last[stepped]
+        if every:
+            stepped, cell = slice(None), es.size - self.n_envs + np.arange(self.n_envs)
+        else:
+            last = np.zeros(self.n_envs, dtype=np.intp)
+            last[es] = np.arange(es.size)  # later cells overwrite earlier ones
+            stepped = added > 0
+            cell = last[stepped]
         self.length[stepped] = np.where(batch.ended[cell], 0, batch.episode[cell])
         return batch
+
+    def _grid(self, shape: tuple[int, ...]) -> tuple[IntArray, IntArray]:
+        """``np.nonzero`` of an all-true ``shape`` array: every cell, in time order."""
+        grid = self._grids.get(shape)
+        if grid is None:
+            ks, es = np.indices(shape).reshape(2, -1)
+            grid = self._grids[shape] = (ks.astype(np.intp), es.astype(np.intp))
+        return grid
 
     def cut(self, envs: IntArray) -> Batch:
         """The newest step of each of ``envs`` as a batch that ends its open run with neither
@@ -160,6 +203,15 @@ class History:
         rows = envs[:, None]
         return {name: ring[rows, cols] for name, ring in self.samples.items()}
 
+    def aligned(self, envs: IntArray, ends: IntArray, lengths: IntArray) -> dict[str, FloatArray]:
+        """:meth:`Batch.aligned` for ``envs[i]``'s samples ending at column ``ends[i]``."""
+        width = int(lengths.max())
+        # position j of row i reads the row's own sample max(j - pad_i, 0), pad_i = width - L_i
+        own = np.maximum(np.arange(width) - (width - lengths)[:, None], 0)
+        cols = (ends[:, None] - (lengths[:, None] - 1) + own) % self.capacity
+        rows = envs[:, None]
+        return {name: ring[rows, cols] for name, ring in self.samples.items()}
+
     def newest(self, envs: IntArray) -> IntArray:
         """The ring column of each of ``envs``' newest sample."""
         return (self.count[envs] - 1) % self.capacity
@@ -177,7 +229,8 @@ class History:
             return new
 
         self.samples = {name: grown(ring) for name, ring in self.samples.items()}
-        self.payloads = grown(self.payloads)
+        if self.payloads is not None:
+            self.payloads = grown(self.payloads)
         self.count[:] = old
 
 

@@ -130,6 +130,14 @@ class _SpecShaper(SpecShaper, CausalShaper):
     ) -> Labels:
         """Each cell's own step gets ``ρ(spec, window, 0)`` on the ``lengths`` samples ending
         at it."""
+        if cells.size and not self.plan.looks_back:
+            # One evaluation for every length (windows right-aligned, the value of each read
+            # where its own samples start), not one per length: early episodes end at many
+            # lengths, and the per-call cost of the engine then dominates.
+            values = self.plan(batch.aligned(cells, lengths))
+            start = values.shape[-1] - lengths
+            yield cells, self.finite(values[np.arange(cells.size), start][:, None]), 0
+            return
         for length, group in by_length(cells, lengths):
             yield group, self.finite(self.plan(batch.window(group, length))[:, :1]), 0
 

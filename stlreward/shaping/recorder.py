@@ -391,6 +391,7 @@ class PartialSignalRecorder:
     ) -> Delivery:
         """The steps ``back`` … ``back - c + 1`` before each cell, with their rewards."""
         history = self._history
+        assert history.payloads is not None  # the recorder's history keeps them
         envs = batch.env[cells]
         count = rewards.shape[1]
         cols = (batch.column[cells][:, None] - back + np.arange(count)) % history.capacity

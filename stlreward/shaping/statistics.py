@@ -49,6 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stlreward.logic import Always, And, Formula, parse
 from stlreward.semantics import CLASSICAL, compile_formula, explain
+from stlreward.shaping._history import Batch, History, by_length
 
 __all__ = ["RewardStatistics", "top_level_conjunction"]
 
@@ -86,18 +87,15 @@ class RewardStatistics:
         """The signal names the spec reads (a recorder extracts them too)."""
         self.vector_signals: frozenset[str] = frozenset()
         """The signals the spec reads as vectors."""
+        self._looks_back = False
         if self.spec is not None:  # fail here, not at the first episode's end
             plan = compile_formula(self.spec, CLASSICAL, dt)
             self.signals, self.vector_signals = plan.signals, plan.vectors
-        # The recorded batches, oldest first, kept while an open episode began in them (so a
-        # batch costs a few NumPy calls, not one per sub-environment): signals and ``stepped``
-        # of each, the global index of the first, and per sub-environment where its open
-        # episode began (batch index, row).
-        self._batches: list[tuple[Mapping[str, NDArray[np.float64]], NDArray[np.bool_]]] = []
-        self._first = 0
+            self._looks_back = plan.looks_back
+        # The samples of every sub-environment's open episode (History keeps whole episodes),
+        # so that the episodes a batch ends are gathered with one indexing, not a loop.
+        self._history: History | None = None
         self._operand_texts: tuple[str, ...] | None = None
-        self._start_batch: NDArray[np.intp] = np.zeros(0, np.intp)
-        self._start_row: NDArray[np.intp] = np.zeros(0, np.intp)
         self.reset()
 
     @classmethod
@@ -136,27 +134,28 @@ class RewardStatistics:
         """
         if self.spec is None:
             return
-        num_envs = stepped.shape[1]
-        here = self._first + len(self._batches)
-        if self._start_batch.size != num_envs:  # the first batch: every episode opens here
-            self._start_batch = np.full(num_envs, here, np.intp)
-            self._start_row = np.zeros(num_envs, np.intp)
-        # copies: a caller may reuse its arrays for the next batch
-        self._batches.append(({n: np.array(v) for n, v in signals.items()}, stepped.copy()))
-        ends = (terminated | truncated) & stepped
-        for env, row in zip(*np.nonzero(ends.T), strict=True):  # env-major: in time order
-            env, row = int(env), int(row)
-            self._judge(env, self._episode(env, here, row + 1))
-            self._start_batch[env], self._start_row[env] = here, row + 1
-        self._forget_old_batches()
+        shape = stepped.shape
+        if self._history is None or self._history.n_envs != shape[1]:
+            self._history = History(shape[1], memory=None, payloads=False)
+        history = self._history
+        batch = history.extend(
+            {name: signals[name] for name in self.signals},
+            None,
+            stepped,
+            terminated,
+            truncated,
+            np.zeros(shape),
+        )
+        history.open[:] = 0  # no steps wait for a reward here: keep the rings episode-sized
+        ending = np.flatnonzero(batch.ended)
+        if ending.size:
+            self._judge(batch, ending)
 
     def abandon(self, envs: ArrayLike | None = None) -> None:
         """Forget the open episodes of ``envs`` (default: all): they never finish."""
-        if self._start_batch.size:
+        if self._history is not None:
             chosen = slice(None) if envs is None else np.asarray(envs, np.intp).ravel()
-            self._start_batch[chosen] = self._first + len(self._batches)
-            self._start_row[chosen] = 0
-            self._forget_old_batches()
+            self._history.length[chosen] = 0
 
     def summary(self, envs: ArrayLike | None = None) -> dict[str, float]:
         """The window's numbers, over all sub-environments or those in ``envs``; keys with no
@@ -193,39 +192,45 @@ class RewardStatistics:
                 out[f"binding/{text}"] = sum(e.binding[text] for e in episodes) / steps
         return out
 
-    def _episode(self, env: int, last: int, stop: int) -> dict[str, NDArray[np.float64]]:
-        """Sub-environment ``env``'s samples from where its open episode began to row ``stop``
-        of batch ``last`` (global index), its steps only."""
-        parts: dict[str, list[NDArray[np.float64]]] = {}
-        first, row = int(self._start_batch[env]), int(self._start_row[env])
-        for index in range(first, last + 1):
-            signals, stepped = self._batches[index - self._first]
-            rows = np.arange(row if index == first else 0, stop if index == last else len(stepped))
-            rows = rows[stepped[rows, env]]
-            for name, value in signals.items():
-                parts.setdefault(name, []).append(value[rows, env])
-        return {name: np.concatenate(chunks) for name, chunks in parts.items()}
-
-    def _forget_old_batches(self) -> None:
-        oldest = int(self._start_batch.min())
-        del self._batches[: oldest - self._first]
-        self._first = oldest
-
-    def _judge(self, env: int, episode: dict[str, NDArray[np.float64]]) -> None:
+    def _judge(self, batch: Batch, cells: NDArray[np.intp]) -> None:
+        """Judge the episodes that end at ``cells``: one evaluation of right-aligned episodes,
+        or one per length for a spec that looks back."""
         assert self.spec is not None
-        why = explain(self.spec, episode, CLASSICAL, self.dt)
-        steps = why.robustness.shape[-1]
-        binding: dict[str, float] = {}
-        if self.conjunction is not None:
-            # Explanation.binding_share's numbers; the operands' texts rendered once, not per
-            # episode (rendering dominated the cost of judging a short episode)
-            if self._operand_texts is None:
-                self._operand_texts = why.operands(self.conjunction)
-            chosen = why.binding(self.conjunction)
-            counts = np.bincount(chosen[chosen >= 0], minlength=len(self._operand_texts))
-            for text, count in zip(self._operand_texts, counts.tolist(), strict=True):
-                binding[text] = binding.get(text, 0.0) + float(count)
-        self._episodes.append(_Episode(env, float(why.robustness[0]), steps, binding))
+        lengths = batch.episode[cells]
+        if self._looks_back:
+            groups = [(group, batch.window(group, n)) for n, group in by_length(cells, lengths)]
+        else:
+            groups = [(cells, batch.aligned(cells, lengths))]
+        for group, samples in groups:
+            why = explain(self.spec, samples, CLASSICAL, self.dt)
+            width = why.robustness.shape[-1]
+            steps = batch.episode[group]
+            start = width - steps  # where each episode's own steps begin
+            rho = why.robustness[np.arange(group.size), start]
+            counts = np.zeros((group.size, 0))
+            if self.conjunction is not None:
+                # Explanation.binding_share's numbers; the operands' texts rendered once, not
+                # per episode (rendering dominated the cost of judging a short episode)
+                if self._operand_texts is None:
+                    self._operand_texts = why.operands(self.conjunction)
+                chosen = np.where(
+                    np.arange(width) >= start[:, None], why.binding(self.conjunction), -1
+                )
+                operands = np.arange(len(self._operand_texts))
+                counts = (chosen[:, :, None] == operands).sum(axis=1)
+            texts = self._operand_texts or ()
+            rows = zip(
+                batch.env[group].tolist(),
+                rho.tolist(),
+                steps.tolist(),
+                counts.tolist(),
+                strict=True,
+            )
+            for env, value, n, row in rows:
+                binding: dict[str, float] = {}
+                for text, count in zip(texts, row, strict=True):  # a conjunct may repeat
+                    binding[text] = binding.get(text, 0.0) + float(count)
+                self._episodes.append(_Episode(env, value, n, binding))
 
 
 @dataclass(frozen=True)

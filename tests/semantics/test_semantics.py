@@ -156,12 +156,32 @@ def test_value_at_t_only_sees_the_suffix(trace: dict, semantics: str, data) -> N
     t = data.draw(st.integers(i, j - 1))
     window = {name: values[i:j] for name, values in trace.items()}
     suffix = {name: values[t:j] for name, values in trace.items()}
+    assert not sr.compile_formula(phi, semantics).looks_back
     whole = sr.robustness(phi, window, semantics)[t - i]
     alone = sr.robustness(phi, suffix, semantics)[0]
     if semantics == "classical":
         assert whole == alone or (math.isnan(whole) and math.isnan(alone))
     else:
         assert whole == pytest.approx(alone, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("G(F[0,2](a > 0) until b < 1)", False),
+        ("next a > 0 iff a xor b > 1", False),
+        ("G(a > 0 -> O[0,2](b > 0))", True),
+        ("F(H(a > 0))", True),
+        ("a > 0 since[1,3] b > 0", True),
+        ("G(prev(a > 0))", True),
+        ("F(rise(a > 0))", True),
+        ("fall(a > 0) or b > 0", True),
+    ],
+)
+def test_a_formula_looks_back_exactly_when_it_has_a_past_operator(
+    text: str, expected: bool
+) -> None:
+    assert sr.compile_formula(text, "classical").looks_back is expected
 
 
 @SETTINGS

@@ -10,16 +10,19 @@ from stlreward.errors import FormulaError, MissingSignalError
 from stlreward.shaping import EnvReward, PartialSignalRecorder, RewardStatistics
 
 SPEC = "G((x < 0.8) & (norm(v) < 1) & F(x > 0.5))"
+LOOKING_BACK = "G((x < 0.8) & (norm(v) < 1) & O[0,2](x > 0.5))"
 
 
-def _run(stats: RewardStatistics, steps: list[tuple[np.ndarray, list[bool]]]) -> list:
+def _run(stats: RewardStatistics, steps: list[tuple[np.ndarray, list[bool]]], k: int = 1) -> list:
+    """Record ``steps`` in batches of ``k`` (episodes of several lengths end in one batch)."""
     shaper = sr.BHNR(SPEC, "filtering", terminal_reward=None)
     recorder = PartialSignalRecorder(
         shaper, {"x": 0, "v": slice(1, 3)}, num_envs=2, partial_length=3, statistics=stats
     )
     delivered = []
-    for obs, ends in steps:
-        delivered.extend(recorder.add(obs, [False, False], ends))
+    for first in range(0, len(steps), k):
+        obs, ends = (np.array(part) for part in zip(*steps[first : first + k], strict=True))
+        delivered.extend(recorder.add_steps(obs, np.zeros_like(ends), ends))
     return delivered
 
 
@@ -39,11 +42,13 @@ def _episodes(steps: list, env: int) -> list[dict[str, np.ndarray]]:
     return out
 
 
-def test_summary_per_env_and_over_all() -> None:
-    stats = RewardStatistics(SPEC)
+@pytest.mark.parametrize("spec", [SPEC, LOOKING_BACK])
+@pytest.mark.parametrize("k", [1, 5])
+def test_summary_per_env_and_over_all(spec: str, k: int) -> None:
+    stats = RewardStatistics(spec)
     steps = _steps(0, 60)
-    delivered = _run(stats, steps)
-    phi = sr.parse(SPEC)
+    delivered = _run(stats, steps, k)
+    phi = sr.parse(spec)
     conjuncts = [phi.arg.left.left, phi.arg.left.right, phi.arg.right]
     for envs in ([0], [1], [0, 1]):
         rewards = np.array([s.reward for s in delivered if s.env in envs])
