@@ -10,7 +10,8 @@ evaluation episodes, and the mean length of the last 2 000 training episodes::
 
 ``--set section.key=JSON`` changes one setting of ``LEARNING_DESIGN`` (repeatable); ``--save
 FILE.npz`` keeps each evaluation's episodes (``states<k>`` per seed, as ``quadrotor.rollout``
-returns them), overwritten at each evaluation.
+returns them), overwritten at each evaluation; ``--policies DIR`` writes each seed's final
+policy (``PPOAgent``) to ``DIR/seed<k>.pt``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from typing import Any
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -31,18 +32,6 @@ from stlreward.learners.ppo import PPOTrainer
 from stlreward.shaping.normalize import ReturnStdRewards
 
 
-class Agent:
-    """SB3's ``predict`` for agent k of the batch (the others get zeros)."""
-
-    def __init__(self, trainer: PPOTrainer, k: int) -> None:
-        self.trainer, self.k = trainer, k
-
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
-        x = np.zeros((self.trainer.agents, *obs.shape), np.float32)
-        x[self.k] = obs
-        return self.trainer.act(x, deterministic=True)[self.k], None
-
-
 def main() -> None:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,6 +42,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="section.key=JSON")
     parser.add_argument("--tag", default="x")
     parser.add_argument("--save", help="write each evaluation's episodes (states) to this .npz")
+    parser.add_argument("--policies", help="write each seed's policy to DIR/seed<k>.pt at the end")
     args = parser.parse_args()
     design = json.loads(json.dumps(q.LEARNING_DESIGN))
     for setting in args.set:
@@ -88,7 +78,7 @@ def main() -> None:
         elapsed = time.perf_counter() - start
         cells, saved = [], {}
         for k in range(args.seeds):
-            episodes = q.rollout(Agent(trainer, k), config.evaluation, config.env, learner.gamma)
+            episodes = q.rollout(trainer.agent(k), config.evaluation, config.env, learner.gamma)
             m = q.episode_metrics(episodes)
             cells.append(
                 f"s{np.mean(m['success']):.2f} h{np.mean(m['hold']):.2f} "
@@ -106,6 +96,11 @@ def main() -> None:
             f"{np.mean(lengths):.0f} logstd {log_std:.2f} | " + " | ".join(cells),
             flush=True,
         )
+
+    if args.policies:
+        Path(args.policies).mkdir(parents=True, exist_ok=True)
+        for k in range(args.seeds):
+            trainer.agent(k).save(Path(args.policies) / f"seed{k}.pt")
 
 
 if __name__ == "__main__":
