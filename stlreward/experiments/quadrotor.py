@@ -45,7 +45,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
-from stable_baselines3.common.utils import get_linear_fn
+from stable_baselines3.common.utils import LinearSchedule
 from torch.utils.tensorboard import SummaryWriter
 
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
@@ -147,7 +147,7 @@ class LearnerConfig:
     """Adam learning rate (Table II); the start of the schedule if ``learning_rate_end``"""
     learning_rate_end: float | None = None
     """None: a constant learning rate (Table II); a value: the rate goes linearly from
-    ``learning_rate`` to this over the run's ``steps`` (SB3's ``get_linear_fn``)"""
+    ``learning_rate`` to this over the run's ``steps`` (SB3's ``LinearSchedule``)"""
     vf_coef: float = 0.5
     """value loss coefficient (Table II)"""
     ent_coef: float = 0.01
@@ -630,7 +630,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         learning_rate=(
             learner.learning_rate
             if learner.learning_rate_end is None
-            else get_linear_fn(learner.learning_rate, learner.learning_rate_end, 1.0)
+            else LinearSchedule(learner.learning_rate, learner.learning_rate_end, 1.0)
         ),
         vf_coef=learner.vf_coef,
         ent_coef=learner.ent_coef,

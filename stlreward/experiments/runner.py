@@ -126,7 +126,8 @@ class RunContext:
     def progress(self, done: int, total: int, **metrics: float) -> None:
         """Record how far the run is (shown by the driver); cheap to call often."""
         now = time.monotonic()
-        if now - self._last_report < 2.0 and done < total:
+        # every 5 s: a batch of 40 runs writes 8 small files a second, not 20
+        if now - self._last_report < 5.0 and done < total:
             return
         self._last_report = now
         status = {"done": done, "total": total, **metrics}

@@ -88,6 +88,9 @@ class BatchedMLP(torch.nn.Module):
         self.biases = torch.nn.ParameterList(
             [torch.nn.Parameter(torch.empty(agents, 1, o)) for _, o in layers]
         )
+        # The (weight, bias) pairs as a plain tuple: iterating the ParameterLists costs a
+        # string-keyed lookup per element, a tenth of a small network's forward pass.
+        self._layers = tuple(zip(self.weights, self.biases, strict=True))
         with torch.no_grad():
             for agent, seed in enumerate(seeds):
                 generator = torch.Generator().manual_seed(int(seed))
@@ -114,8 +117,8 @@ class BatchedMLP(torch.nn.Module):
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
         """``(S, B, in)`` to ``(S, B, out)``: every agent's network on its own batch."""
         x = inputs
-        last = len(self.weights) - 1
-        for layer, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
+        last = len(self._layers) - 1
+        for layer, (weight, bias) in enumerate(self._layers):
             x = torch.baddbmm(bias, x, weight)
             if layer < last:
                 x = self.activation(x)

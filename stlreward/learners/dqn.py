@@ -6,7 +6,7 @@ an :class:`~stlreward.integrations.sb3.STLReplayBuffer` does with one environmen
 
 * act: uniformly random actions before ``learning_starts`` env steps, then ε-greedy with ε
   falling linearly from ``exploration_initial_eps`` to ``exploration_final_eps`` over the first
-  ``exploration_fraction`` of the budget (SB3's ``get_linear_fn``);
+  ``exploration_fraction`` of the budget (SB3's ``LinearSchedule``);
 * store every transition in the agent's own replay memory of ``buffer_size`` rows (oldest
   overwritten first); its reward is the shaper's, filled in once its partial signal is complete
   (one :class:`~stlreward.shaping.PartialSignalRecorder` with one sub-environment per agent, so
@@ -133,6 +133,17 @@ class Transition(NamedTuple):
     dones: torch.Tensor
 
 
+def _columns(obs_dim: int) -> dict[str, int | slice]:
+    """Where each field of a transition lies in a row of the replay table."""
+    return {
+        "obs": slice(0, obs_dim),
+        "next_obs": slice(obs_dim, 2 * obs_dim),
+        "actions": 2 * obs_dim,
+        "rewards": 2 * obs_dim + 1,
+        "dones": 2 * obs_dim + 2,
+    }
+
+
 class VectorDoubleDQN:
     """S Double DQN agents, one per seed and environment, trained in lock-step.
 
@@ -209,13 +220,11 @@ class VectorDoubleDQN:
         # [seed, 1]: apart from the environments' streams, which a caller may seed with seed
         self._streams = AgentStreams([[seed, 1] for seed in self.seeds])
         rows = settings.buffer_size
-        self._buffer: dict[str, NDArray[Any]] = {
-            "obs": np.zeros((agents, rows, obs_dim), dtype=np.float32),
-            "next_obs": np.zeros((agents, rows, obs_dim), dtype=np.float32),
-            "actions": np.zeros((agents, rows), dtype=np.int64),
-            "rewards": np.zeros((agents, rows), dtype=np.float32),
-            "dones": np.zeros((agents, rows), dtype=np.float32),
-        }
+        # One float32 table, each field a view of its columns, so that a batch is one gather
+        # (actions are small integers, exact in float32).
+        self._table = np.zeros((agents, rows, 2 * obs_dim + 3), dtype=np.float32)
+        self._columns = _columns(obs_dim)
+        self._buffer = self._fields()
         self.complete = np.zeros((agents, rows), dtype=bool)
         self._unrecorded: list[tuple[Any, ...]] = []  # steps not yet handed to the recorder
         self._pos = self._size = 0
@@ -331,6 +340,18 @@ class VectorDoubleDQN:
         if due.size:
             self.q_net_target.copy_agents_(self.q_net, torch.as_tensor(due))
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the field views are rebuilt on load: pickled, they would become copies of the table
+        return {key: value for key, value in self.__dict__.items() if key != "_buffer"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._buffer = self._fields()
+
+    def _fields(self) -> dict[str, NDArray[Any]]:
+        """Each field of the replay table as a view of its columns."""
+        return {name: self._table[..., column] for name, column in self._columns.items()}
+
     def sample(self) -> Transition:
         """A batch per agent, uniform with replacement over its complete transitions.
 
@@ -351,12 +372,12 @@ class VectorDoubleDQN:
         start = (self._pos - self._size) % self.settings.buffer_size
         rows = (start + offsets) % self.settings.buffer_size
         agents = np.arange(self.num_agents)[:, None]
-        b = self._buffer
+        table = torch.from_numpy(self._table[agents, rows])
         obs, actions, next_obs, rewards, dones = (
-            torch.as_tensor(b[key][agents, rows])
+            table[..., self._columns[key]]
             for key in ("obs", "actions", "next_obs", "rewards", "dones")
         )
-        return Transition(obs, actions, next_obs, rewards, dones)
+        return Transition(obs, actions.long(), next_obs, rewards, dones)
 
     def td_target(self, batch: Transition) -> torch.Tensor:
         """``r + γ (1 − done) Q_target(s', a*)``, shape ``(S, batch)``, without gradient."""

@@ -179,7 +179,8 @@ class RewardStatistics:
                     reward_min=float(values.min()),
                     reward_max=float(values.max()),
                 )
-        episodes = [e for e in self._episodes if chosen is None or e.env in chosen]
+        wanted = None if chosen is None else set(chosen.tolist())  # `in` an array is slow
+        episodes = [e for e in self._episodes if wanted is None or e.env in wanted]
         if episodes:
             rho = np.array([e.robustness for e in episodes])
             out.update(

@@ -186,3 +186,15 @@ def test_too_early_learning_is_a_clear_error() -> None:
     agents = make_agents([0], settings, bhnr=True)
     with pytest.raises(LearnerError, match="learning_starts >= 15"):
         agents.learn(20)
+
+
+def test_a_pickled_learner_samples_and_stores_as_the_original() -> None:
+    """The replay fields are views of one table; a copy's views are of its own table."""
+    agents = make_agents([0, 1])
+    agents.learn(80, env_reward=vanilla)
+    twin = copy.deepcopy(agents)  # pickle's path: __getstate__ / __setstate__
+    for a, b in zip(agents.sample(), twin.sample(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    twin._buffer["rewards"][0, 0] = 7.0
+    assert twin._table[0, 0, twin._columns["rewards"]] == 7.0
+    assert agents._buffer["rewards"][0, 0] != 7.0

@@ -475,12 +475,12 @@ def test_bad_settings_and_environments_are_refused() -> None:
 
 
 def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> None:
-    from stable_baselines3.common.utils import get_linear_fn
+    from stable_baselines3.common.utils import LinearSchedule
 
     settings = PPOSettings(n_envs=2, n_steps=8, batch_size=16, n_epochs=1, learning_rate=1e-3)
     scheduled = PPOSettings(**{**settings.__dict__, "learning_rate_end": 0.0})
     budget = 4 * 16  # four rollouts of 2 × 8 steps
-    sb3_schedule = get_linear_fn(1e-3, 0.0, 1.0)
+    sb3_schedule = LinearSchedule(1e-3, 0.0, 1.0)
     trainer = PPOTrainer(_pendulums(2), [3], EnvReward(), scheduled, total_timesteps=budget)
     seen = []
     while trainer.num_timesteps < budget:
