@@ -93,6 +93,12 @@ class TaskOptions:
             ending an episode never pays.
         extended_observation: append the goal relative to the position and the four rotor
             speeds as ``rotor_speed / hover_rotor_speed - 1`` (observation of 23 values).
+        error_integral: a radius r [m]: append the time integral of the goal relative to the
+            position over the episode's steps within r of the goal [m s], each axis clipped to
+            ± r · 1 s (integrating only near the goal and clipping are the usual guards
+            against wind-up); None, none. A policy that reads it can cancel a steady offset
+            from the goal as the integral term of a PID controller does (3 more values, after
+            the others).
 
     Raises:
         EnvError: for a scale outside (0, 1], a non-positive bound or a non-finite reward.
@@ -103,12 +109,13 @@ class TaskOptions:
     max_speed: float | None = None
     terminal_reward: float | None = None
     extended_observation: bool = False
+    error_integral: float | None = None
 
     def __post_init__(self) -> None:
         scale = self.action_scale
         if scale is not None and not (math.isfinite(scale) and 0 < scale <= 1):
             raise EnvError(f"action_scale must be in (0, 1] or None, got {scale!r}")
-        for name in ("max_distance", "max_speed"):
+        for name in ("max_distance", "max_speed", "error_integral"):
             bound = getattr(self, name)
             if bound is not None and not (math.isfinite(bound) and bound > 0):
                 raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
@@ -118,7 +125,8 @@ class TaskOptions:
     @property
     def obs_dim(self) -> int:
         """Length of the observation vector."""
-        return EXTENDED_OBS_DIM if self.extended_observation else OBS_DIM
+        base = EXTENDED_OBS_DIM if self.extended_observation else OBS_DIM
+        return base + (3 if self.error_integral is not None else 0)
 
 
 def worst_step_reward(
@@ -206,6 +214,9 @@ def _single_spaces(
         top = params.max_rotor_speed / params.hover_rotor_speed - 1.0
         low = np.concatenate([low, [-big] * 3, [-1.0] * 4]).astype(np.float32)
         high = np.concatenate([high, [big] * 3, [top] * 4]).astype(np.float32)
+    if task.error_integral is not None:
+        low = np.concatenate([low, [-task.error_integral] * 3]).astype(np.float32)
+        high = np.concatenate([high, [task.error_integral] * 3]).astype(np.float32)
     observation_space = spaces.Box(low, high, dtype=np.float32)
     action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
     return observation_space, action_space
@@ -235,6 +246,7 @@ class _QuadrotorBatch:
         self.goal_high = goal_high
         self.state = np.zeros((STATE_DIM, num_envs))
         self.goal = np.zeros((3, num_envs))
+        self.error_integral = np.zeros((3, num_envs))  # ∫ (goal − position) dt [m s]
         self.euler = np.zeros((3, num_envs))
         self.collision = np.zeros(num_envs, dtype=np.bool_)
         self.is_reset = np.zeros(num_envs, dtype=np.bool_)
@@ -262,6 +274,7 @@ class _QuadrotorBatch:
         # Start with the rotors at hover speed: a hand launch, not a cold start on the ground.
         column[ROTOR_SPEED] = self.params.hover_rotor_speed
         self.goal[:, index] = goal
+        self.error_integral[:, index] = 0.0
         self.euler[:, index] = quaternion_to_euler(self.state[QUATERNION, index : index + 1])[:, 0]
         self.collision[index] = False
         self.is_reset[index] = True
@@ -277,6 +290,11 @@ class _QuadrotorBatch:
         self.collision = apply_ground_contact(self.state)
         self.euler = quaternion_to_euler(self.state[QUATERNION])
         distance = self.distance_to_goal()
+        radius = self.task.error_integral
+        if radius is not None:
+            near = distance < radius
+            integral = self.error_integral + (self.goal - self.state[POSITION]) * (DT * near)
+            self.error_integral = np.clip(integral, -radius, radius)
         speed = _norm(self.state[VELOCITY])
         reward = -(
             _W_POSITION * distance
@@ -310,7 +328,8 @@ class _QuadrotorBatch:
         return _norm(self.state[POSITION] - self.goal)
 
     def observations(self) -> NDArray[np.float32]:
-        """The observation of every quadrotor, shape ``(N, 16)`` (or ``(N, 23)`` extended)."""
+        """The observation of every quadrotor, shape ``(N, task.obs_dim)``: the paper's 16
+        values, then the extended ones and the error integral if the task has them."""
         obs = np.empty((self.num_envs, self.task.obs_dim), dtype=np.float32)
         obs[:, 0:3] = self.state[POSITION].T
         obs[:, 3:6] = self.euler.T
@@ -321,6 +340,8 @@ class _QuadrotorBatch:
         if self.task.extended_observation:
             obs[:, 16:19] = (self.goal - self.state[POSITION]).T
             obs[:, 19:23] = (self.state[ROTOR_SPEED] / self.params.hover_rotor_speed - 1.0).T
+        if self.task.error_integral is not None:
+            obs[:, -3:] = self.error_integral.T
         return obs
 
     def info(self) -> dict[str, NDArray[Any]]:

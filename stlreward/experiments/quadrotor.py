@@ -258,6 +258,9 @@ class EnvConfig:
     """end an episode faster than this [m/s] (None: never)"""
     extended_observation: bool = False
     """append the goal relative to the position and the rotor speeds to the 16 values"""
+    error_integral: float | None = None
+    """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
+    each axis clipped to ± r · 1 s (None: not)"""
     curriculum_steps: int = 0
     """goal curriculum for training (never for evaluation): over the first this many env steps
     per run, each new episode's goal lies at a fraction of its drawn offset from the start that
@@ -300,6 +303,7 @@ class EnvConfig:
             max_speed=self.max_speed,
             terminal_reward=terminal,
             extended_observation=self.extended_observation,
+            error_integral=self.error_integral,
         )
 
 

@@ -80,6 +80,32 @@ def test_extended_observation_appends_relative_goal_and_rotor_speeds() -> None:
     assert (obs[19:23] > 0).all()
 
 
+def test_the_error_integral_sums_the_offset_near_the_goal_clips_and_restarts() -> None:
+    """Hovering still 0.1 m below its goal, inside the radius 0.15 m: the z integral grows by
+    0.1 m × 5 ms a step up to the clip 0.15 m s; an episode's end resets it; far away (the
+    other sub-env, 1 m off) it stays 0."""
+    task = TaskOptions(action_scale=0.3, extended_observation=True, error_integral=0.15)
+    envs = QuadrotorVectorEnv(2, terminate_on_collision=True, task=task)
+    obs, _ = envs.reset(seed=SEED)
+    assert obs.shape == (2, EXTENDED_OBS_DIM + 3)
+    np.testing.assert_array_equal(obs[:, -3:], 0.0)
+    batch = envs._batch
+    batch.state[:, :] = 0.0
+    batch.state[6, :] = 1.0  # the identity quaternion (w, x, y, z)
+    batch.state[13:17, :] = HOVER
+    batch.goal[:, :] = np.array([[0.0, 0.0], [0.0, 0.0], [1.1, 2.0]])
+    batch.state[0:3, :] = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    for k in range(1, 401):
+        obs, *_ = envs.step(np.zeros((2, 4), dtype=np.float32))  # hover: it stays put
+        np.testing.assert_allclose(obs[0, -3:], [0.0, 0.0, min(0.1 * 0.005 * k, 0.15)], atol=1e-4)
+        np.testing.assert_array_equal(obs[1, -3:], 0.0)
+        assert envs.single_observation_space.contains(obs[0])
+    batch.state[2, 0] = -1.0  # underground: a crash ends the episode and the next step resets
+    envs.step(np.zeros((2, 4), dtype=np.float32))
+    obs, *_ = envs.step(np.zeros((2, 4), dtype=np.float32))
+    np.testing.assert_array_equal(obs[0, -3:], 0.0)
+
+
 def test_leaving_the_region_terminates_with_the_terminal_reward() -> None:
     env = QuadrotorEnv(task=DESIGN)
     env.reset(seed=SEED)
@@ -122,6 +148,7 @@ def test_worst_step_reward_bounds_reward_6_inside_the_region() -> None:
         ({"max_distance": -1.0}, "max_distance"),
         ({"max_speed": float("inf")}, "max_speed"),
         ({"terminal_reward": float("nan")}, "terminal_reward"),
+        ({"error_integral": 0.0}, "error_integral"),
     ],
 )
 def test_bad_task_options_are_errors(kwargs: dict[str, float], message: str) -> None:
