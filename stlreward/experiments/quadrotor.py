@@ -365,11 +365,10 @@ LEARNING_DESIGN: dict[str, Any] = {
         "n_steps": 128,
         "batch_size": 4096,
         "n_epochs": 10,
-        # lambda = 1: each advantage is the discounted return (gamma 0.995: ~200 steps, 1 s)
-        # minus the critic's value; at 200 Hz the default 0.95 looks 0.1 s ahead and leaves
-        # the position term to the critic (0.95 -> 0.99 -> 0.998 -> 1 each moved the policies
-        # nearer the goal: docs/results/quadrotor.md)
-        "gae_lambda": 1.0,
+        # gamma * lambda = 0.993 weights the advantage's rewards over ~140 steps (0.7 s); at
+        # 200 Hz the default 0.95 looks 0.1 s ahead and leaves the position term to the critic
+        # (lambda 1 looked better on 2 seeds and was worse on 10: docs/results/quadrotor.md)
+        "gae_lambda": 0.998,
         "log_std_init": -1.0,
         "normalize_observations": True,
         "normalize_rewards": True,
