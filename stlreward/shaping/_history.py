@@ -75,6 +75,25 @@ class Batch:
         """
         return self.history.aligned(self.env[cells], self.column[cells], lengths)
 
+    def windows(
+        self, cells: IntArray, lengths: IntArray, *, looks_back: bool
+    ) -> Iterator[tuple[IntArray, dict[str, FloatArray], IntArray]]:
+        """The ``lengths`` samples ending at each of ``cells``, in as few arrays as the spec
+        allows: one of right-aligned windows (:meth:`aligned`) for a spec that does not look
+        back, else one per length (padding would change a look-back spec's values).
+
+        Yields:
+            ``(group, samples, start)``: cells, their windows, and for each the column where
+            its own samples begin (its value at its first step is read there).
+        """
+        if cells.size == 0:
+            return
+        if not looks_back:
+            yield cells, self.aligned(cells, lengths), lengths.max() - lengths
+            return
+        for length, group in by_length(cells, lengths):
+            yield group, self.window(group, length), np.zeros(group.size, np.intp)
+
 
 class History:
     """Rings of shape ``(n_envs, capacity)`` holding each sub-environment's newest samples.

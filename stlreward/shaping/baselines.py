@@ -35,7 +35,7 @@ from stlreward.errors import ShapingError
 from stlreward.logic import Formula
 from stlreward.semantics import Algebra
 from stlreward.shaping._compiled import SpecShaper
-from stlreward.shaping._history import Batch, Labels, by_length
+from stlreward.shaping._history import Batch, Labels
 from stlreward.shaping.protocol import Labeller
 from stlreward.shaping.termination import (
     TerminalReward,
@@ -130,16 +130,11 @@ class _SpecShaper(SpecShaper, CausalShaper):
     ) -> Labels:
         """Each cell's own step gets ``ρ(spec, window, 0)`` on the ``lengths`` samples ending
         at it."""
-        if cells.size and not self.plan.looks_back:
-            # One evaluation for every length (windows right-aligned, the value of each read
-            # where its own samples start), not one per length: early episodes end at many
-            # lengths, and the per-call cost of the engine then dominates.
-            values = self.plan(batch.aligned(cells, lengths))
-            start = values.shape[-1] - lengths
-            yield cells, self.finite(values[np.arange(cells.size), start][:, None]), 0
-            return
-        for length, group in by_length(cells, lengths):
-            yield group, self.finite(self.plan(batch.window(group, length))[:, :1]), 0
+        # One evaluation of right-aligned windows covers every length (early episodes end at
+        # many lengths, and the engine's per-call cost would dominate one call per length).
+        for group, samples, start in batch.windows(cells, lengths, looks_back=self.plan.looks_back):
+            values = self.plan(samples)[np.arange(group.size), start]
+            yield group, self.finite(values[:, None]), 0
 
 
 class EpisodeRobustness(_SpecShaper):

@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stlreward.logic import Always, And, Formula, parse
 from stlreward.semantics import CLASSICAL, compile_formula, explain
-from stlreward.shaping._history import Batch, History, by_length
+from stlreward.shaping._history import Batch, History
 
 __all__ = ["RewardStatistics", "top_level_conjunction"]
 
@@ -197,16 +197,11 @@ class RewardStatistics:
         """Judge the episodes that end at ``cells``: one evaluation of right-aligned episodes,
         or one per length for a spec that looks back."""
         assert self.spec is not None
-        lengths = batch.episode[cells]
-        if self._looks_back:
-            groups = [(group, batch.window(group, n)) for n, group in by_length(cells, lengths)]
-        else:
-            groups = [(cells, batch.aligned(cells, lengths))]
-        for group, samples in groups:
+        episodes = batch.windows(cells, batch.episode[cells], looks_back=self._looks_back)
+        for group, samples, start in episodes:
             why = explain(self.spec, samples, CLASSICAL, self.dt)
             width = why.robustness.shape[-1]
-            steps = batch.episode[group]
-            start = width - steps  # where each episode's own steps begin
+            steps = width - start
             rho = why.robustness[np.arange(group.size), start]
             counts = np.zeros((group.size, 0))
             if self.conjunction is not None:
