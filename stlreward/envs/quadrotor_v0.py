@@ -93,12 +93,17 @@ class TaskOptions:
             ending an episode never pays.
         extended_observation: append the goal relative to the position and the four rotor
             speeds as ``rotor_speed / hover_rotor_speed - 1`` (observation of 23 values).
+        near_goal_error: a radius r [m]: append the goal relative to the position divided by
+            r, each axis clipped to [-1, 1] (3 more values). The policy's inputs are
+            standardised by their running std over training, which is about a metre for
+            ``g - x``, so an offset of 5 cm reaches the network as 0.05; this feature gives the
+            last r of the approach the whole input range (0.5 at 5 cm for r = 0.1), the high
+            gain near the set point a controller would use; None, none.
         error_integral: a radius r [m]: append the time integral of the goal relative to the
             position over the episode's steps within r of the goal [m s], each axis clipped to
             ± r · 1 s (integrating only near the goal and clipping are the usual guards
             against wind-up); None, none. A policy that reads it can cancel a steady offset
-            from the goal as the integral term of a PID controller does (3 more values, after
-            the others).
+            from the goal as the integral term of a PID controller does (3 more values, last).
 
     Raises:
         EnvError: for a scale outside (0, 1], a non-positive bound or a non-finite reward.
@@ -109,13 +114,14 @@ class TaskOptions:
     max_speed: float | None = None
     terminal_reward: float | None = None
     extended_observation: bool = False
+    near_goal_error: float | None = None
     error_integral: float | None = None
 
     def __post_init__(self) -> None:
         scale = self.action_scale
         if scale is not None and not (math.isfinite(scale) and 0 < scale <= 1):
             raise EnvError(f"action_scale must be in (0, 1] or None, got {scale!r}")
-        for name in ("max_distance", "max_speed", "error_integral"):
+        for name in ("max_distance", "max_speed", "near_goal_error", "error_integral"):
             bound = getattr(self, name)
             if bound is not None and not (math.isfinite(bound) and bound > 0):
                 raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
@@ -126,7 +132,8 @@ class TaskOptions:
     def obs_dim(self) -> int:
         """Length of the observation vector."""
         base = EXTENDED_OBS_DIM if self.extended_observation else OBS_DIM
-        return base + (3 if self.error_integral is not None else 0)
+        extras = (self.near_goal_error, self.error_integral)
+        return base + 3 * sum(extra is not None for extra in extras)
 
 
 def worst_step_reward(
@@ -214,6 +221,9 @@ def _single_spaces(
         top = params.max_rotor_speed / params.hover_rotor_speed - 1.0
         low = np.concatenate([low, [-big] * 3, [-1.0] * 4]).astype(np.float32)
         high = np.concatenate([high, [big] * 3, [top] * 4]).astype(np.float32)
+    if task.near_goal_error is not None:
+        low = np.concatenate([low, [-1.0] * 3]).astype(np.float32)
+        high = np.concatenate([high, [1.0] * 3]).astype(np.float32)
     if task.error_integral is not None:
         low = np.concatenate([low, [-task.error_integral] * 3]).astype(np.float32)
         high = np.concatenate([high, [task.error_integral] * 3]).astype(np.float32)
@@ -329,7 +339,8 @@ class _QuadrotorBatch:
 
     def observations(self) -> NDArray[np.float32]:
         """The observation of every quadrotor, shape ``(N, task.obs_dim)``: the paper's 16
-        values, then the extended ones and the error integral if the task has them."""
+        values, then the extended ones, the near-goal error and the error integral if the
+        task has them."""
         obs = np.empty((self.num_envs, self.task.obs_dim), dtype=np.float32)
         obs[:, 0:3] = self.state[POSITION].T
         obs[:, 3:6] = self.euler.T
@@ -340,8 +351,14 @@ class _QuadrotorBatch:
         if self.task.extended_observation:
             obs[:, 16:19] = (self.goal - self.state[POSITION]).T
             obs[:, 19:23] = (self.state[ROTOR_SPEED] / self.params.hover_rotor_speed - 1.0).T
+        column = EXTENDED_OBS_DIM if self.task.extended_observation else OBS_DIM
+        radius = self.task.near_goal_error
+        if radius is not None:
+            offset = (self.goal - self.state[POSITION]) / radius
+            obs[:, column : column + 3] = np.clip(offset, -1.0, 1.0).T
+            column += 3
         if self.task.error_integral is not None:
-            obs[:, -3:] = self.error_integral.T
+            obs[:, column : column + 3] = self.error_integral.T
         return obs
 
     def info(self) -> dict[str, NDArray[Any]]:

@@ -258,6 +258,9 @@ class EnvConfig:
     """end an episode faster than this [m/s] (None: never)"""
     extended_observation: bool = False
     """append the goal relative to the position and the rotor speeds to the 16 values"""
+    near_goal_error: float | None = None
+    """a radius r [m]: append (goal − position) / r, each axis clipped to [-1, 1]: the last r
+    of the approach over the whole input range of the policy (None: not)"""
     error_integral: float | None = None
     """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
     each axis clipped to ± r · 1 s (None: not)"""
@@ -303,6 +306,7 @@ class EnvConfig:
             max_speed=self.max_speed,
             terminal_reward=terminal,
             extended_observation=self.extended_observation,
+            near_goal_error=self.near_goal_error,
             error_integral=self.error_integral,
         )
 

@@ -106,6 +106,25 @@ def test_the_error_integral_sums_the_offset_near_the_goal_clips_and_restarts() -
     np.testing.assert_array_equal(obs[0, -3:], 0.0)
 
 
+def test_the_near_goal_error_is_the_offset_over_the_radius_clipped_before_the_integral() -> None:
+    """With both extras, the near-goal error comes first: (g - x) / r inside the radius, +-1
+    beyond it, and the error integral keeps the last three columns."""
+    task = TaskOptions(
+        action_scale=0.3, extended_observation=True, near_goal_error=0.1, error_integral=0.15
+    )
+    assert task.obs_dim == EXTENDED_OBS_DIM + 6
+    envs = QuadrotorVectorEnv(2, task=task)
+    envs.reset(seed=SEED)
+    batch = envs._batch
+    batch.goal[:, :] = np.array([[0.03, 2.0], [-0.05, 0.0], [1.0, -3.0]])
+    batch.state[0:3, :] = np.array([[0.0, 0.0], [0.0, 0.0], [1.02, 0.0]])
+    obs = batch.observations()
+    fine = obs[:, EXTENDED_OBS_DIM : EXTENDED_OBS_DIM + 3]
+    np.testing.assert_allclose(fine, [[0.3, -0.5, -0.2], [1.0, 0.0, -1.0]], atol=1e-6)
+    np.testing.assert_array_equal(obs[:, -3:], 0.0)
+    assert envs.single_observation_space.contains(obs[0])
+
+
 def test_leaving_the_region_terminates_with_the_terminal_reward() -> None:
     env = QuadrotorEnv(task=DESIGN)
     env.reset(seed=SEED)
@@ -149,6 +168,7 @@ def test_worst_step_reward_bounds_reward_6_inside_the_region() -> None:
         ({"max_speed": float("inf")}, "max_speed"),
         ({"terminal_reward": float("nan")}, "terminal_reward"),
         ({"error_integral": 0.0}, "error_integral"),
+        ({"near_goal_error": -0.1}, "near_goal_error"),
     ],
 )
 def test_bad_task_options_are_errors(kwargs: dict[str, float], message: str) -> None:
