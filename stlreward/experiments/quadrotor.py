@@ -171,6 +171,12 @@ class LearnerConfig:
     log_std_init: float = 0.0
     """initial log standard deviation of the Gaussian policy (SB3's default: std 1, the whole
     action box)"""
+    use_sde: bool = False
+    """generalised state-dependent exploration (SB3's ``use_sde``): the action noise is a
+    linear function of the policy's last hidden layer, its weights drawn again every
+    ``sde_sample_freq`` steps, instead of white noise at every 5-ms step"""
+    sde_sample_freq: int = -1
+    """with ``use_sde``: steps between draws of the noise weights (-1: once per rollout)"""
     normalize_observations: bool = False
     """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
     observations only; the STL arms still read the raw signals)"""
@@ -217,6 +223,8 @@ class LearnerConfig:
             max_grad_norm=self.max_grad_norm,
             normalize_observations=self.normalize_observations,
             log_std_init=self.log_std_init,
+            use_sde=self.use_sde,
+            sde_sample_freq=self.sde_sample_freq,
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
         )
@@ -647,6 +655,8 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         clip_range=learner.clip_range,
         n_epochs=learner.n_epochs,
         gae_lambda=learner.gae_lambda,
+        use_sde=learner.use_sde,
+        sde_sample_freq=learner.sde_sample_freq,
         policy_kwargs={"net_arch": list(learner.net_arch), "log_std_init": learner.log_std_init},
         rollout_buffer_class=STLRolloutBuffer,
         rollout_buffer_kwargs={

@@ -116,13 +116,20 @@ class BatchedMLP(torch.nn.Module):
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
         """``(S, B, in)`` to ``(S, B, out)``: every agent's network on its own batch."""
+        return self.head(self.hidden(inputs))
+
+    def hidden(self, inputs: torch.Tensor) -> torch.Tensor:
+        """The last hidden layer's activations, ``(S, B, sizes[-2])`` (the inputs if there is
+        no hidden layer)."""
         x = inputs
-        last = len(self._layers) - 1
-        for layer, (weight, bias) in enumerate(self._layers):
-            x = torch.baddbmm(bias, x, weight)
-            if layer < last:
-                x = self.activation(x)
+        for weight, bias in self._layers[:-1]:
+            x = self.activation(torch.baddbmm(bias, x, weight))
         return x
+
+    def head(self, latent: torch.Tensor) -> torch.Tensor:
+        """The output layer on :meth:`hidden`'s activations."""
+        weight, bias = self._layers[-1]
+        return torch.baddbmm(bias, latent, weight)
 
     def copy_agents_(self, source: BatchedMLP, agents: torch.Tensor | slice | None = None) -> None:
         """Copy the parameters of ``agents`` (default: all) from ``source`` (e.g. a target net)."""

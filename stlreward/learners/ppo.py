@@ -7,13 +7,21 @@ agent runs SB3's algorithm with SB3's defaults (``MlpPolicy`` on a ``Box`` actio
 * **Policy**: separate tanh MLPs for the Gaussian mean (``pi_arch``) and the value
   (``vf_arch``), orthogonal initialisation with gains √2 (hidden layers), 0.01 (mean) and 1
   (value), a state-independent ``log_std`` initialised to ``log_std_init``; Adam with
-  ``eps = 1e-5`` (what SB3 sets for ``ActorCriticPolicy``).
+  ``eps = 1e-5`` (what SB3 sets for ``ActorCriticPolicy``). With ``use_sde``, SB3's
+  generalised state-dependent exploration instead (gSDE, Raffin et al. 2021; below).
 * **Rollouts**: ``n_steps`` steps of each agent's ``n_envs`` sub-environments; the unclipped
   Gaussian sample is stored and its clip to the action bounds is what the environment gets.
   Rewards are the shaper's, from one :class:`~stlreward.shaping.PartialSignalRecorder` over
   all ``S · n_envs`` sub-environments, flushed at each rollout's end exactly as
   :class:`~stlreward.integrations.sb3.STLRolloutBuffer` does; a truncated (not terminated)
   step's reward gets ``γ · V(terminal observation)`` on top, as SB3 adds it.
+* **gSDE** (``use_sde``): the action noise is ``z · E``, ``z`` the policy's last hidden layer
+  (no gradient through it) and ``E`` an exploration matrix per sub-environment drawn from
+  ``N(0, exp(log_std)²)`` (``log_std`` of shape ``(last hidden, action)``) at each rollout's
+  start and every ``sde_sample_freq`` steps; so the noise is a smooth function of the state,
+  held over many steps, where the diagonal Gaussian's is white. Its log-probability is the
+  Gaussian's with variance ``z² · exp(log_std)² + 1e-6`` per action (SB3's
+  ``StateDependentNoiseDistribution`` with ``full_std``, no ``expln``, no learnt features).
 * **GAE(λ)** with SB3's handling of episode starts (:func:`compute_gae`).
 * **Update**: ``n_epochs`` passes over the rollout in minibatches of ``batch_size`` drawn from
   a per-agent permutation; advantages normalised per minibatch; clipped ratio; value loss
@@ -135,7 +143,13 @@ class PPOSettings:
     target_kl: float | None = None
     """stop an agent's update once its approximate KL exceeds 1.5 × this (None: never)"""
     log_std_init: float = 0.0
-    """initial log standard deviation of the Gaussian policy"""
+    """initial log standard deviation of the Gaussian policy (with ``use_sde``, of each
+    exploration weight: an action's noise sums one per hidden unit)"""
+    use_sde: bool = False
+    """SB3's ``use_sde``: generalised state-dependent exploration (see the module's docs)"""
+    sde_sample_freq: int = -1
+    """with ``use_sde``, draw new exploration matrices every this many steps (-1: only at the
+    start of each rollout), as SB3's option"""
     pi_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the policy's tanh MLP"""
     vf_arch: tuple[int, ...] = (64, 64)
@@ -177,6 +191,9 @@ class PPOSettings:
                 f"PPOSettings: learning_rate_end must be >= 0 or None, received "
                 f"{self.learning_rate_end}"
             )
+        freq = self.sde_sample_freq
+        if isinstance(freq, bool) or not isinstance(freq, int) or not (freq == -1 or freq >= 1):
+            raise LearnerError(f"PPOSettings: sde_sample_freq must be -1 or >= 1, received {freq}")
         if min((*self.pi_arch, *self.vf_arch), default=1) < 1:
             raise LearnerError(
                 f"PPOSettings: layer widths must be positive, received pi_arch {self.pi_arch} "
@@ -214,6 +231,8 @@ class BatchEnv(Protocol):
 # The agents' networks and optimizer
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+_SDE_EPSILON = 1e-6
+"""Added to gSDE's variance (SB3's ``StateDependentNoiseDistribution.epsilon``)."""
 
 
 class BatchedActorCritic(torch.nn.Module):
@@ -228,7 +247,8 @@ class BatchedActorCritic(torch.nn.Module):
     Attributes:
         pi: the mean networks, ``(S, B, obs_dim)`` to ``(S, B, action_dim)``.
         vf: the value networks, ``(S, B, obs_dim)`` to ``(S, B, 1)``.
-        log_std: shape ``(S, 1, action_dim)``.
+        log_std: shape ``(S, 1, action_dim)``; with ``settings.use_sde``,
+            ``(S, last hidden width, action_dim)``.
     """
 
     def __init__(
@@ -249,8 +269,10 @@ class BatchedActorCritic(torch.nn.Module):
             torch.tanh,
             gains=[root2] * len(settings.vf_arch) + [1.0],
         )
+        self.state_dependent = settings.use_sde
+        rows = self.pi.sizes[-2] if settings.use_sde else 1
         self.log_std = torch.nn.Parameter(
-            torch.full((len(seeds), 1, action_dim), float(settings.log_std_init))
+            torch.full((len(seeds), rows, action_dim), float(settings.log_std_init))
         )
 
     def values(self, obs: torch.Tensor) -> torch.Tensor:
@@ -263,13 +285,35 @@ class BatchedActorCritic(torch.nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Values ``(S, B)``, log-probabilities of ``actions`` ``(S, B)``, entropies ``(S, 1)``.
 
-        The formulas of ``torch.distributions.Normal`` that SB3's DiagGaussianDistribution uses,
-        summed over the action's components.
+        The formulas of ``torch.distributions.Normal`` that SB3's DiagGaussianDistribution
+        (and StateDependentNoiseDistribution) uses, summed over the action's components.
         """
-        mean = self.pi(obs)
-        std = torch.ones_like(mean) * self.log_std.exp()
-        entropy = (0.5 + _LOG_SQRT_2PI + std[:, :1].log()).sum(-1)
+        mean, std, _ = self.distribution(obs)
+        entropy = (0.5 + _LOG_SQRT_2PI + std.log()).sum(-1)
         return self.values(obs), _log_prob(actions, mean, std), entropy
+
+    def distribution(
+        self, obs: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """The policy's Gaussian at ``obs`` ``(S, B, obs_dim)``: mean and std ``(S, B, A)``, and
+        with gSDE the last hidden layer ``(S, B, hidden)`` the noise is a function of (without
+        gradient), else None."""
+        if not self.state_dependent:
+            mean = self.pi(obs)
+            return mean, torch.ones_like(mean) * self.log_std.exp(), None
+        latent = self.pi.hidden(obs)
+        features = latent.detach()
+        variance = torch.bmm(features**2, self.log_std.exp() ** 2)
+        return self.pi.head(latent), torch.sqrt(variance + _SDE_EPSILON), features
+
+    def sample(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+        """Actions at ``obs``: the mean, or a draw from torch's global generator of each step's
+        Gaussian (with gSDE, its state-dependent variance, without holding the noise)."""
+        if deterministic:
+            actions: torch.Tensor = self.pi(obs)
+            return actions
+        mean, std, _ = self.distribution(obs)
+        return mean + torch.randn_like(mean) * std
 
 
 def _log_prob(actions: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
@@ -410,9 +454,7 @@ class PPOAgent:
         x = x.reshape(1, -1, self.obs_dim)
         if self.obs_stats is not None:
             x = _standardized(x, self.obs_stats)
-        actions = self.policy.pi(x)
-        if not deterministic:
-            actions = actions + torch.randn_like(actions) * self.policy.log_std.exp()
+        actions = self.policy.sample(x, deterministic)
         clipped: NDArray[np.float32] = np.clip(actions[0].numpy(), self.low, self.high)
         return (clipped[0] if single else clipped), None
 
@@ -746,10 +788,8 @@ class PPOTrainer:
                 f"act needs observations of shape ({self.agents}, B, {self.obs_dim}), received "
                 f"{tuple(x.shape)}"
             )
-        mean = self.policy.pi(self._normalized(x))
-        if not deterministic:
-            mean = mean + torch.randn_like(mean) * self.policy.log_std.exp()
-        clipped: NDArray[np.float32] = np.clip(mean.numpy(), self.low, self.high)
+        actions = self.policy.sample(self._normalized(x), deterministic)
+        clipped: NDArray[np.float32] = np.clip(actions.numpy(), self.low, self.high)
         return clipped
 
     # -- collecting a rollout ---------------------------------------------------------------
@@ -772,16 +812,25 @@ class PPOTrainer:
         terminated_buf = np.empty((steps, total), dtype=bool)
         truncated_buf = np.empty((steps, total), dtype=bool)
         infos_buf: list[dict[str, Any]] = []
-        std = self.policy.log_std.detach().exp()  # (S, 1, A): fixed within a rollout
+        freq = settings.sde_sample_freq
+        exploration = None
 
         for step in range(steps):
             obs = self._normalized(torch.from_numpy(self._obs).view(agents, n, self.obs_dim))
             with torch.no_grad():
-                mean, values = self.policy.pi(obs), self.policy.values(obs)
-            # Normal.rsample: loc + ε · scale, ε from the agent's own stream.
-            noise = torch.from_numpy(self.noise.normal(n * self.action_dim).astype(np.float32))
-            actions = mean + noise.view(agents, n, self.action_dim) * std
-            log_probs = _log_prob(actions, mean, torch.ones_like(mean) * std)
+                (mean, std, features), values = (
+                    self.policy.distribution(obs),
+                    self.policy.values(obs),
+                )
+                if features is None:  # Normal.rsample: loc + ε · scale, ε the agent's own
+                    noise = self._normals(n, self.action_dim) * std
+                else:  # gSDE: the hidden layer times the sub-environment's matrix
+                    if step == 0 or (freq > 0 and step % freq == 0):
+                        exploration = self._exploration_matrices()
+                    assert exploration is not None
+                    noise = (features[:, :, None, :] @ exploration)[:, :, 0]
+            actions = mean + noise
+            log_probs = _log_prob(actions, mean, std)
             clipped = np.clip(actions.numpy().reshape(total, -1), self.low, self.high)
 
             next_obs, rewards, terminated, truncated, infos = self.env.step(clipped)
@@ -850,6 +899,19 @@ class PPOTrainer:
             reached,
             torch.from_numpy(starts.reshape(per_env)),
         )
+
+    def _normals(self, *shape: int) -> torch.Tensor:
+        """Standard normal numbers of every agent's own stream: ``(S, *shape)``, float32."""
+        count = math.prod(shape)
+        drawn = self.noise.normal(count).astype(np.float32)
+        return torch.from_numpy(drawn).view(self.agents, *shape)
+
+    def _exploration_matrices(self) -> torch.Tensor:
+        """gSDE's matrices, one per sub-environment: ``(S, n_envs, hidden, A)``, each weight
+        drawn from ``N(0, exp(log_std)²)``."""
+        std = self.policy.log_std.detach().exp()  # (S, hidden, A)
+        hidden = std.shape[1]
+        return self._normals(self.settings.n_envs, hidden, self.action_dim) * std[:, None]
 
     def _observe(self, obs: NDArray[np.float32]) -> None:
         """Add the observations the sub-environments returned, ``(S · n, obs_dim)``, to the

@@ -53,6 +53,11 @@ from stlreward.shaping._history import Batch, History
 
 __all__ = ["RewardStatistics", "top_level_conjunction"]
 
+_Flags = NDArray[np.bool_]
+
+JUDGE_EVERY = 256
+"""Steps a :class:`RewardStatistics` collects before judging them (it judges sooner when read)."""
+
 
 def top_level_conjunction(spec: Formula) -> And | None:
     """The ``and`` whose operands are the spec's top-level conjuncts, or None.
@@ -95,6 +100,12 @@ class RewardStatistics:
         # The samples of every sub-environment's open episode (History keeps whole episodes),
         # so that the episodes a batch ends are gathered with one indexing, not a loop.
         self._history: History | None = None
+        # Steps observed but not yet judged. Judging is for logs only, nothing a learner reads
+        # waits for it, so steps are judged in batches of at least JUDGE_EVERY (or when the
+        # numbers are read): a lock-step learner hands over a few steps at a time, and the
+        # cost of a judgement is mostly per call, not per sample.
+        self._unjudged: list[tuple[dict[str, NDArray[Any]], _Flags, _Flags, _Flags]] = []
+        self._unjudged_steps = 0
         self._operand_texts: tuple[str, ...] | None = None
         self.reset()
 
@@ -108,6 +119,7 @@ class RewardStatistics:
 
     def reset(self) -> None:
         """Start a new window (open episodes stay open and count where they end)."""
+        self._judge_observed()
         self._delivered: list[tuple[NDArray[np.intp], NDArray[np.float64]]] = []
         self._episodes: list[_Episode] = []
 
@@ -125,7 +137,9 @@ class RewardStatistics:
         terminated: NDArray[np.bool_],
         truncated: NDArray[np.bool_],
     ) -> None:
-        """Record K steps of every sub-environment; judge each episode that ends among them.
+        """Record K steps of every sub-environment; judge each episode that ends among them
+        (at once or with later steps: by the next :meth:`summary`, :meth:`reset` or
+        :meth:`abandon` in any case).
 
         Args:
             signals: name to samples of shape ``(K, num_envs)`` (``(K, num_envs, k)`` vectors).
@@ -134,18 +148,28 @@ class RewardStatistics:
         """
         if self.spec is None:
             return
+        if self._unjudged and self._unjudged[0][1].shape[1] != stepped.shape[1]:
+            self._judge_observed()
+        # copies: a caller may reuse its arrays before the steps are judged
+        chosen = {name: np.array(signals[name]) for name in self.signals}
+        flags = (np.array(stepped), np.array(terminated), np.array(truncated))
+        self._unjudged.append((chosen, *flags))
+        self._unjudged_steps += stepped.shape[0]
+        if self._unjudged_steps >= JUDGE_EVERY:
+            self._judge_observed()
+
+    def _judge_observed(self) -> None:
+        """Record the observed steps in the open episodes; judge each episode they end."""
+        if not self._unjudged:
+            return
+        parts, self._unjudged, self._unjudged_steps = self._unjudged, [], 0
+        signals = {name: np.concatenate([p[0][name] for p in parts]) for name in self.signals}
+        stepped, terminated, truncated = (np.concatenate([p[k] for p in parts]) for k in (1, 2, 3))
         shape = stepped.shape
         if self._history is None or self._history.n_envs != shape[1]:
             self._history = History(shape[1], memory=None, payloads=False)
         history = self._history
-        batch = history.extend(
-            {name: signals[name] for name in self.signals},
-            None,
-            stepped,
-            terminated,
-            truncated,
-            np.zeros(shape),
-        )
+        batch = history.extend(signals, None, stepped, terminated, truncated, np.zeros(shape))
         history.open[:] = 0  # no steps wait for a reward here: keep the rings episode-sized
         ending = np.flatnonzero(batch.ended)
         if ending.size:
@@ -153,6 +177,7 @@ class RewardStatistics:
 
     def abandon(self, envs: ArrayLike | None = None) -> None:
         """Forget the open episodes of ``envs`` (default: all): they never finish."""
+        self._judge_observed()
         if self._history is not None:
             chosen = slice(None) if envs is None else np.asarray(envs, np.intp).ravel()
             self._history.length[chosen] = 0
@@ -166,6 +191,7 @@ class RewardStatistics:
         ``robustness_mean`` (the mean of that ρ); ``binding/<conjunct>`` per top-level
         conjunct, its binding share over the episodes' steps.
         """
+        self._judge_observed()
         chosen = None if envs is None else np.asarray(envs, np.intp).ravel()
         out: dict[str, float] = {}
         if self._delivered:

@@ -65,6 +65,8 @@ def _sb3_model(settings: PPOSettings, seed: int) -> PPO:
         vf_coef=settings.vf_coef,
         max_grad_norm=settings.max_grad_norm,
         target_kl=settings.target_kl,
+        use_sde=settings.use_sde,
+        sde_sample_freq=settings.sde_sample_freq,
         policy_kwargs={
             "net_arch": {"pi": list(settings.pi_arch), "vf": list(settings.vf_arch)},
             "log_std_init": settings.log_std_init,
@@ -86,14 +88,14 @@ def _load_sb3(trainer: PPOTrainer, agent: int, policy: Any) -> None:
     trainer.policy.vf.load_linear_(
         agent, [*_linears(policy.mlp_extractor.value_net), policy.value_net]
     )
-    with torch.no_grad():
-        trainer.policy.log_std[agent, 0] = policy.log_std
+    with torch.no_grad():  # (A,) in SB3, (1, A) here; gSDE's (hidden, A) in both
+        trainer.policy.log_std[agent] = policy.log_std.view_as(trainer.policy.log_std[agent])
 
 
 def _agent_parameters(trainer: PPOTrainer, agent: int) -> list[torch.Tensor]:
     """Agent ``agent``'s parameters in SB3's layout (weights ``(out, in)``)."""
     policy = trainer.policy
-    out = [policy.log_std[agent, 0]]
+    out = [policy.log_std[agent].squeeze(0)]
     for net in (policy.pi, policy.vf):
         for weight, bias in zip(net.weights, net.biases, strict=True):
             out += [weight[agent].T, bias[agent, 0]]
@@ -132,6 +134,19 @@ SETTINGS = {
         log_std_init=-0.5,
         pi_arch=(16,),
         vf_arch=(16, 16),
+    ),
+    "gSDE": PPOSettings(
+        n_envs=2,
+        n_steps=16,
+        batch_size=12,
+        n_epochs=3,
+        learning_rate=1e-3,
+        ent_coef=0.01,
+        log_std_init=-1.0,
+        use_sde=True,
+        sde_sample_freq=4,
+        pi_arch=(16, 8),
+        vf_arch=(8,),
     ),
     "target kl": PPOSettings(
         n_envs=2,
@@ -174,6 +189,10 @@ def _sb3_first_update(
     def train() -> None:
         buffer = model.rollout_buffer
         captured.update({key: np.array(getattr(buffer, key)) for key in BUFFER})
+        if settings.use_sde:  # gSDE's noise tensors carry graphs, which deepcopy refuses
+            with torch.no_grad():
+                model.policy.reset_noise(settings.n_envs)
+            model.policy.action_dist.distribution = model.policy.action_dist._latent_sde = None
         captured["policy"] = copy.deepcopy(model.policy)
         monkeypatch.setattr(np.random, "permutation", recorded)
         PPO.train(model)
@@ -341,7 +360,37 @@ def test_bhnr_rewards_of_the_rollouts_equal_bhnr_rewards_of_each_slice() -> None
     assert trainer.rollouts[1].reward == pytest.approx(shaped[8:].mean(axis=(0, 2)), rel=1e-6)
 
 
-def _short_run(seeds: list[int], poison: int | None = None) -> PPOTrainer:
+def test_gsde_holds_each_sub_envs_noise_matrix_between_draws() -> None:
+    """With one hidden unit pair and one action, the noise is z · e for a 2-vector e per
+    sub-environment: e fitted on two steps predicts the other steps since its draw (every 4
+    steps) and not those after; stored log-probabilities are the update's."""
+    settings = PPOSettings(
+        n_envs=2, n_steps=8, use_sde=True, sde_sample_freq=4, pi_arch=(2,), vf_arch=(4,)
+    )
+    trainer = PPOTrainer(_pendulums(4), [1, 2], EnvReward(), settings)
+    rollout = trainer.collect_rollout()
+    assert rollout is not None
+
+    def per_agent(x: torch.Tensor) -> torch.Tensor:  # (T, S, n, k) to (S, T * n, k)
+        return x.transpose(0, 1).reshape(2, 16, -1)
+
+    obs, actions = per_agent(rollout.obs), per_agent(rollout.actions)
+    with torch.no_grad():
+        mean, _, features = trainer.policy.distribution(obs)
+        _, log_probs, _ = trainer.policy.evaluate(obs, actions)
+    assert features is not None
+    torch.testing.assert_close(log_probs.reshape(2, 8, 2).transpose(0, 1), rollout.log_probs)
+    noise = (actions - mean).reshape(2, 8, 2)  # (S, T, n)
+    z = features.reshape(2, 8, 2, 2)
+    for agent in range(2):
+        for env in range(2):
+            zs, ns = z[agent, :, env].numpy(), noise[agent, :, env].numpy()
+            e = np.linalg.solve(zs[:2], ns[:2])
+            np.testing.assert_allclose(zs[:4] @ e, ns[:4], rtol=1e-4, atol=1e-5)
+            assert not np.allclose(zs[4:] @ e, ns[4:], rtol=1e-2, atol=1e-3)
+
+
+def _short_run(seeds: list[int], poison: int | None = None, use_sde: bool = False) -> PPOTrainer:
     settings = PPOSettings(
         n_envs=2,
         n_steps=16,
@@ -350,6 +399,8 @@ def _short_run(seeds: list[int], poison: int | None = None) -> PPOTrainer:
         pi_arch=(16,),
         vf_arch=(16,),
         learning_rate=1e-3,
+        use_sde=use_sde,
+        sde_sample_freq=5,
     )
     trainer = PPOTrainer(_pendulums(2 * len(seeds)), seeds, EnvReward(), settings)
     if poison is not None:
@@ -358,8 +409,9 @@ def _short_run(seeds: list[int], poison: int | None = None) -> PPOTrainer:
     return trainer.learn(3 * 32)
 
 
-def test_an_agents_run_does_not_depend_on_the_agents_beside_it() -> None:
-    alone, shared = _short_run([5]), _short_run([3, 5, 9])
+@pytest.mark.parametrize("use_sde", [False, True])
+def test_an_agents_run_does_not_depend_on_the_agents_beside_it(use_sde: bool) -> None:
+    alone, shared = _short_run([5], use_sde=use_sde), _short_run([3, 5, 9], use_sde=use_sde)
     for mine, theirs in zip(alone.policy.parameters(), shared.policy.parameters(), strict=True):
         assert torch.equal(mine[0], theirs[1])
     assert [e[1:] for e in alone.episodes] == [e[1:] for e in shared.episodes if e.agent == 1]

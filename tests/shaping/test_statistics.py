@@ -7,7 +7,7 @@ import pytest
 
 import stlreward as sr
 from stlreward.errors import FormulaError, MissingSignalError
-from stlreward.shaping import EnvReward, PartialSignalRecorder, RewardStatistics
+from stlreward.shaping import EnvReward, PartialSignalRecorder, RewardStatistics, statistics
 
 SPEC = "G((x < 0.8) & (norm(v) < 1) & F(x > 0.5))"
 LOOKING_BACK = "G((x < 0.8) & (norm(v) < 1) & O[0,2](x > 0.5))"
@@ -43,8 +43,13 @@ def _episodes(steps: list, env: int) -> list[dict[str, np.ndarray]]:
 
 
 @pytest.mark.parametrize("spec", [SPEC, LOOKING_BACK])
-@pytest.mark.parametrize("k", [1, 5])
-def test_summary_per_env_and_over_all(spec: str, k: int) -> None:
+@pytest.mark.parametrize(("k", "judge_every"), [(1, 256), (5, 256), (60, 256), (1, 7), (5, 7)])
+def test_summary_per_env_and_over_all(
+    spec: str, k: int, judge_every: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Whether steps are judged at the summary, every 7 steps or in one batch of 60 (in which
+    each sub-environment ends many episodes), the numbers are those of plain loops."""
+    monkeypatch.setattr(statistics, "JUDGE_EVERY", judge_every)
     stats = RewardStatistics(spec)
     steps = _steps(0, 60)
     delivered = _run(stats, steps, k)
@@ -81,20 +86,21 @@ def test_open_episodes_carry_over_windows_and_abandon_forgets_them() -> None:
     recorder_steps = [(obs, [True, False])]
     _run(stats, recorder_steps)  # a new recorder: reset() abandons, so env 0's episode is 1 step
     assert stats.summary()["episodes"] == 1.0
-    stats.observe(
-        {"x": np.zeros((1, 2)), "v": np.zeros((1, 2, 2))},
+    stats.observe(  # x = 0.9 breaks x < 0.8: env 0's abandoned step, env 1's first
+        {"x": np.full((1, 2), 0.9), "v": np.zeros((1, 2, 2))},
         np.ones((1, 2), bool),
         np.zeros((1, 2), bool),
         np.zeros((1, 2), bool),
     )
     stats.abandon([0])
     stats.observe(
-        {"x": np.zeros((1, 2)), "v": np.zeros((1, 2, 2))},
+        {"x": np.full((1, 2), 0.6), "v": np.zeros((1, 2, 2))},
         np.ones((1, 2), bool),
         np.ones((1, 2), bool),
         np.zeros((1, 2), bool),
     )
-    assert stats.summary([0])["episodes"] == 2.0  # the abandoned step is not part of it
+    assert stats.summary([0])["episodes"] == 2.0
+    assert stats.summary([0])["satisfied"] == 1.0  # the abandoned step is not part of it
     assert stats.summary([1])["episodes"] == 1.0  # three steps: none was abandoned
 
 
