@@ -175,8 +175,8 @@ class LearnerConfig:
     """generalised state-dependent exploration (SB3's ``use_sde``): the action noise is a
     linear function of the policy's last hidden layer, its weights drawn again every
     ``sde_sample_freq`` steps, instead of white noise at every 5-ms step"""
-    sde_sample_freq: int = -1
-    """with ``use_sde``: steps between draws of the noise weights (-1: once per rollout)"""
+    sde_sample_freq: int = 0
+    """with ``use_sde``: steps between draws of the noise weights (0: once per rollout)"""
     normalize_observations: bool = False
     """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
     observations only; the STL arms still read the raw signals)"""

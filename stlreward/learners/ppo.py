@@ -147,9 +147,9 @@ class PPOSettings:
     exploration weight: an action's noise sums one per hidden unit)"""
     use_sde: bool = False
     """SB3's ``use_sde``: generalised state-dependent exploration (see the module's docs)"""
-    sde_sample_freq: int = -1
-    """with ``use_sde``, draw new exploration matrices every this many steps (-1: only at the
-    start of each rollout), as SB3's option"""
+    sde_sample_freq: int = 0
+    """with ``use_sde``, draw new exploration matrices every this many steps (0: only at the
+    start of each rollout; SB3's option, where -1 means the same)"""
     pi_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the policy's tanh MLP"""
     vf_arch: tuple[int, ...] = (64, 64)
@@ -192,8 +192,8 @@ class PPOSettings:
                 f"{self.learning_rate_end}"
             )
         freq = self.sde_sample_freq
-        if isinstance(freq, bool) or not isinstance(freq, int) or not (freq == -1 or freq >= 1):
-            raise LearnerError(f"PPOSettings: sde_sample_freq must be -1 or >= 1, received {freq}")
+        if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
+            raise LearnerError(f"PPOSettings: sde_sample_freq must be >= 0, received {freq}")
         if min((*self.pi_arch, *self.vf_arch), default=1) < 1:
             raise LearnerError(
                 f"PPOSettings: layer widths must be positive, received pi_arch {self.pi_arch} "

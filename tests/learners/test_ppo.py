@@ -507,6 +507,8 @@ def test_bad_settings_and_environments_are_refused() -> None:
         PPOSettings(target_kl=-1.0)
     with pytest.raises(LearnerError, match="gamma"):
         PPOSettings(gamma=1.5)
+    with pytest.raises(LearnerError, match="sde_sample_freq"):
+        PPOSettings(use_sde=True, sde_sample_freq=-1)
     with pytest.raises(LearnerError, match="3 sub-environments; S · n_envs = 4"):
         PPOTrainer(_pendulums(3), [0, 1], EnvReward(), PPOSettings(n_envs=2))
     next_step = SyncVectorEnv([lambda: gym.make("Pendulum-v1")] * 2)
