@@ -261,6 +261,8 @@ class _QuadrotorBatch:
         self.collision = np.zeros(num_envs, dtype=np.bool_)
         self.is_reset = np.zeros(num_envs, dtype=np.bool_)
         self.goal_scale = 1.0
+        self.near_goal_share = 0.0
+        self.near_goal_scale = 0.05
 
     def reset_one(self, index: int, rng: np.random.Generator) -> None:
         """Draw a start state and a goal for quadrotor ``index`` from ``rng``.
@@ -275,7 +277,12 @@ class _QuadrotorBatch:
         goal = rng.uniform(self.goal_low, self.goal_high)
         # A curriculum brings the goal nearer the start; the draws stay the same, so a seed
         # gives the same episodes at every scale, each a shrunken copy of its full-scale one.
-        goal = position + self.goal_scale * (goal - position)
+        scale = self.goal_scale
+        # Near-goal episodes: one more draw (only when they are on, so that other runs keep
+        # their numbers) picks the episodes whose goal is a small copy of its offset.
+        if self.near_goal_share > 0 and rng.uniform() < self.near_goal_share:
+            scale *= self.near_goal_scale
+        goal = position + scale * (goal - position)
         column = self.state[:, index]
         column[POSITION] = position
         column[VELOCITY] = velocity
@@ -690,6 +697,39 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         if not (math.isfinite(scale) and 0 < scale <= 1):
             raise EnvError(f"goal_scale must be in (0, 1], got {scale!r}")
         self._batch.goal_scale = float(scale)
+
+    @property
+    def near_goal_share(self) -> float:
+        """The share of the episodes that start from now on whose goal lies at
+        :attr:`near_goal_scale` of its offset from the start (0: none): episodes that begin
+        beside their goal, of holding still at it, mixed into training.
+
+        Raises:
+            EnvError: set outside [0, 1].
+        """
+        return self._batch.near_goal_share
+
+    @near_goal_share.setter
+    def near_goal_share(self, share: float) -> None:
+        if not (math.isfinite(share) and 0 <= share <= 1):
+            raise EnvError(f"near_goal_share must be in [0, 1], got {share!r}")
+        self._batch.near_goal_share = float(share)
+
+    @property
+    def near_goal_scale(self) -> float:
+        """The fraction of its drawn offset at which a near-goal episode's goal lies (0.05:
+        within 9 cm of the start for the env's goal box).
+
+        Raises:
+            EnvError: set outside (0, 1].
+        """
+        return self._batch.near_goal_scale
+
+    @near_goal_scale.setter
+    def near_goal_scale(self, scale: float) -> None:
+        if not (math.isfinite(scale) and 0 < scale <= 1):
+            raise EnvError(f"near_goal_scale must be in (0, 1], got {scale!r}")
+        self._batch.near_goal_scale = float(scale)
 
     @property
     def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]

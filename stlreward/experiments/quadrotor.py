@@ -278,8 +278,19 @@ class EnvConfig:
     grows linearly from curriculum_start to 1 (0: no curriculum)"""
     curriculum_start: float = 0.1
     """the curriculum's first fraction, in (0, 1]"""
+    near_goal_share: float = 0.0
+    """the share of training episodes (never evaluation ones) whose goal lies at
+    ``near_goal_scale`` of its drawn offset from the start: episodes that begin beside their
+    goal, where a policy learns to hold it, throughout training"""
+    near_goal_scale: float = 0.05
+    """the near-goal episodes' fraction of the offset, in (0, 1] (0.05: within 9 cm)"""
 
     def __post_init__(self) -> None:
+        if not (0 <= self.near_goal_share <= 1 and 0 < self.near_goal_scale <= 1):
+            raise ConfigError(
+                "env.near_goal_share must be in [0, 1] and env.near_goal_scale in (0, 1], "
+                f"received {self.near_goal_share} and {self.near_goal_scale}"
+            )
         if self.curriculum_steps < 0 or not 0 < self.curriculum_start <= 1:
             raise ConfigError(
                 "env.curriculum_steps must be >= 0 and env.curriculum_start in (0, 1], "
@@ -451,6 +462,8 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
     shaper = arms.make_shaper(specs[0].arm, config.shaping, DT)
     env = _vector_env(total, config.env, learner.gamma)
     env.goal_scale = config.env.goal_scale(0)
+    env.near_goal_share = config.env.near_goal_share
+    env.near_goal_scale = config.env.near_goal_scale
     trainer = PPOTrainer(
         env,
         seeds,

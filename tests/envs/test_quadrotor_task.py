@@ -190,3 +190,28 @@ def test_goal_scale_brings_goals_nearer_the_start_with_the_same_draws() -> None:
     assert near.goal_scale == 0.25
     with pytest.raises(EnvError, match="goal_scale must be in"):
         near.goal_scale = 0.0
+
+
+def test_near_goal_episodes_are_a_share_of_small_copies_of_their_offsets() -> None:
+    """A share p of near-goal episodes at scale 0.1: about p of 2 000 goals lie within 0.1 of
+    the largest offset (1.75 m) of their start, the starts are the same draws; share 1 puts
+    every goal there; share 0 draws what an env without the option draws."""
+    plain, mixed, every = (QuadrotorVectorEnv(2000) for _ in range(3))
+    mixed.near_goal_share, mixed.near_goal_scale = 0.3, 0.1
+    every.near_goal_share, every.near_goal_scale = 1.0, 0.1
+    obs_plain, obs_mixed, obs_every = (env.reset(seed=5)[0] for env in (plain, mixed, every))
+    np.testing.assert_array_equal(obs_mixed[:, 0:3], obs_plain[:, 0:3])
+
+    def near(obs: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(obs[:, 12:15] - obs[:, 0:3], axis=1) < 0.175
+
+    assert near(obs_every).all()
+    assert 0.25 < near(obs_mixed).mean() < 0.36
+    assert near(obs_plain).mean() < 0.02  # full-size goals are rarely that near
+    off = QuadrotorVectorEnv(8)
+    off.near_goal_share = 0.0
+    np.testing.assert_array_equal(off.reset(seed=5)[0], QuadrotorVectorEnv(8).reset(seed=5)[0])
+    with pytest.raises(EnvError, match="near_goal_share must be in"):
+        mixed.near_goal_share = 1.5
+    with pytest.raises(EnvError, match="near_goal_scale must be in"):
+        mixed.near_goal_scale = 0.0
