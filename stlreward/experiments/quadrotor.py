@@ -460,10 +460,7 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
     learner, seeds = config.learner, [s.seed for s in specs]
     total = len(seeds) * learner.n_envs
     shaper = arms.make_shaper(specs[0].arm, config.shaping, DT)
-    env = _vector_env(total, config.env, learner.gamma)
-    env.goal_scale = config.env.goal_scale(0)
-    env.near_goal_share = config.env.near_goal_share
-    env.near_goal_scale = config.env.near_goal_scale
+    env = training_env(total, config.env, learner.gamma)
     trainer = PPOTrainer(
         env,
         seeds,
@@ -649,7 +646,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     # One batched simulator steps every worker (sub-env i seeded spec.seed + i, as
     # make_vec_env would); its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
-    envs = SB3QuadrotorVecEnv(_vector_env(learner.n_envs, config.env, learner.gamma), spec.seed)
+    envs = SB3QuadrotorVecEnv(training_env(learner.n_envs, config.env, learner.gamma), spec.seed)
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
     model = PPO(
         "MlpPolicy",
@@ -717,6 +714,16 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
             "reward_per_step": float(np.mean(rewards.rewards)),
         },
     )
+
+
+def training_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
+    """The batched env of training: :func:`_vector_env` with the training distribution of
+    goals (the curriculum's first scale, the near-goal episodes); evaluation never has them."""
+    vector_env = _vector_env(num_envs, env, gamma)
+    vector_env.goal_scale = env.goal_scale(0)
+    vector_env.near_goal_share = env.near_goal_share
+    vector_env.near_goal_scale = env.near_goal_scale
+    return vector_env
 
 
 def _vector_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:

@@ -51,8 +51,7 @@ def main() -> None:
         design.setdefault(section, {})[name] = json.loads(value)
     config = from_mapping(q.QuadrotorConfig, {**design, "arms": [args.arm], "seeds": 1})
     learner, total = config.learner, args.seeds * config.learner.n_envs
-    env = q._vector_env(total, config.env, learner.gamma)
-    env.goal_scale = config.env.goal_scale(0)
+    env = q.training_env(total, config.env, learner.gamma)
     trainer = PPOTrainer(
         env,
         list(range(args.seeds)),
