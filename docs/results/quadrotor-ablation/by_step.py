@@ -1,9 +1,13 @@
 """Each arm's evaluation metrics at each evaluation step, mean [95 % CI] over seeds.
 
 Reads the ``eval.csv`` of every run in a quadrotor experiment folder, finished or still
-running (the table of ``docs/results/quadrotor.md``'s long comparison)::
+running (the table of ``docs/results/quadrotor.md``'s long comparison); with ``--against``,
+each arm and step against another folder's same arm and step (Mann–Whitney U, two-sided; the
+seeds as samples)::
 
     python docs/results/quadrotor-ablation/by_step.py runs/quadrotor-memory --every 1000000
+    python docs/results/quadrotor-ablation/by_step.py runs/quadrotor-v6 \
+        --against runs/quadrotor-memory
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import csv
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import mannwhitneyu
 
 from stlreward.experiments.stats import mean_ci
 
@@ -20,37 +25,63 @@ METRICS = {"final_distance": 1.0, "success": 100.0, "hold": 100.0, "crash": 100.
 """The columns and the factor each is shown with (shares as %)."""
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", type=Path)
-    parser.add_argument("--every", type=int, default=500_000, help="show every n-th env step")
-    args = parser.parse_args()
-    steps: dict[str, dict[int, list[list[float]]]] = {}
-    for log in sorted(args.folder.glob("*__seed*/eval.csv")):
+Table = dict[str, dict[int, list[list[float]]]]
+"""arm -> env step -> one row of METRICS per seed."""
+
+
+def read(folder: Path, every: int) -> Table:
+    """The evaluations of every run under ``folder`` near a multiple of ``every``."""
+    steps: Table = {}
+    for log in sorted(folder.glob("*__seed*/eval.csv")):
         arm = log.parent.name.split("__")[0]
         with open(log) as handle:
             for row in csv.DictReader(handle):
                 # evaluations fall at the first step at or past each multiple of their period,
-                # within one rollout of it; keep those near a multiple of --every
+                # within one rollout of it; keep those near a multiple of every
                 at = float(row["step"])
-                step = round(at / args.every) * args.every
-                if abs(at - step) > 0.05 * args.every:
+                step = round(at / every) * every
+                if step == 0 or abs(at - step) > 0.05 * every:
                     continue
                 values = [float(row[key]) for key in METRICS]
                 steps.setdefault(arm, {}).setdefault(step, []).append(values)
-    print("| arm | env steps | seeds | " + " | ".join(METRICS) + " |")
+    return steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path)
+    parser.add_argument("--every", type=int, default=500_000, help="show every n-th env step")
+    parser.add_argument("--against", type=Path, help="compare with this folder's runs")
+    args = parser.parse_args()
+    steps = read(args.folder, args.every)
+    other = read(args.against, args.every) if args.against else {}
+    header = [f"{key}, this / other (p)" if other else key for key in METRICS]
+    print("| arm | env steps | seeds | " + " | ".join(header) + " |")
     print("|---" * (3 + len(METRICS)) + "|")
     for arm, by_step in steps.items():
         for step, rows in sorted(by_step.items()):
-            if step == 0 or step % args.every:
-                continue
             table = np.array(rows)
+            theirs = np.array(other.get(arm, {}).get(step, []))
+            if other and not theirs.size:
+                continue
             cells = []
             for column, factor in enumerate(METRICS.values()):
-                mean, low, high = (factor * x for x in mean_ci(table[:, column]))
                 digits = 3 if factor == 1.0 else 1
+                if other:
+                    a, b = table[:, column], theirs[:, column]
+                    p = (
+                        1.0
+                        if np.all(a == a[0]) and np.all(b == a[0])
+                        else mannwhitneyu(a, b).pvalue
+                    )
+                    cells.append(
+                        f"{factor * a.mean():.{digits}f} / {factor * b.mean():.{digits}f} ({p:.2f})"
+                    )
+                    continue
+                mean, low, high = (factor * x for x in mean_ci(table[:, column]))
                 cells.append(f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]")
-            print(f"| {arm} | {step / 1e6:g} M | {len(rows)} | " + " | ".join(cells) + " |")
+            seeds = f"{len(rows)} / {len(theirs)}" if other else str(len(rows))
+            print(f"| {arm} | {step / 1e6:g} M | {seeds} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
