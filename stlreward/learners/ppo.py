@@ -283,13 +283,15 @@ class BatchedActorCritic(torch.nn.Module):
     def evaluate(
         self, obs: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Values ``(S, B)``, log-probabilities of ``actions`` ``(S, B)``, entropies ``(S, 1)``.
+        """Values ``(S, B)``, log-probabilities of ``actions`` ``(S, B)``, entropies ``(S, 1)``
+        (``(S, B)`` with gSDE, whose variance depends on the state).
 
         The formulas of ``torch.distributions.Normal`` that SB3's DiagGaussianDistribution
         (and StateDependentNoiseDistribution) uses, summed over the action's components.
         """
         mean, std, _ = self.distribution(obs)
-        entropy = (0.5 + _LOG_SQRT_2PI + std.log()).sum(-1)
+        spread = std if self.state_dependent else std[:, :1]
+        entropy = (0.5 + _LOG_SQRT_2PI + spread.log()).sum(-1)
         return self.values(obs), _log_prob(actions, mean, std), entropy
 
     def distribution(
