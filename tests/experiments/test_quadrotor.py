@@ -92,6 +92,18 @@ def test_evaluation_metrics_match_a_hand_computation(command: float) -> None:
         assert (metrics["final_distance"] >= 0.5).all()  # goals are at least 0.5 m up
 
 
+def test_near_goal_episodes_are_for_training_only() -> None:
+    """The training env of a config with near-goal episodes draws goals beside the starts;
+    its evaluation episodes are those of a config without them."""
+    near = EnvConfig(near_goal_share=1.0, near_goal_scale=0.05)
+    obs, _ = quadrotor.training_env(200, near, 0.99).reset(seed=0)
+    assert (np.linalg.norm(obs[:, 12:15] - obs[:, 0:3], axis=1) < 0.09).all()
+    evaluation = EvaluationConfig(episodes=3, seed=7)
+    plain = quadrotor.rollout(ConstantController(HOVER), evaluation, EnvConfig())
+    mixed = quadrotor.rollout(ConstantController(HOVER), evaluation, near)
+    np.testing.assert_array_equal(mixed.states, plain.states)
+
+
 def test_evaluation_with_crash_termination_masks_ended_episodes() -> None:
     evaluation = EvaluationConfig(episodes=2, seed=3)
     env = EnvConfig(terminate_on_collision=True)
