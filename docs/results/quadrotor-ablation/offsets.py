@@ -27,8 +27,10 @@ LAST_SECOND = 200  # steps at 200 Hz
 
 def offsets(states: np.ndarray) -> dict[str, float]:
     """Median over episodes of the last second's offset (observations ``(E, T, obs)``, whose
-    values 16:19 are the goal relative to the position)."""
+    values 16:19 are the goal relative to the position), over the episodes that ran to the
+    time limit (one that left the region has no last second)."""
     relative = states[:, -LAST_SECOND:, 16:19]
+    relative = relative[~np.isnan(relative).any(axis=(1, 2))]  # episodes that ran to the end
     mean = relative.mean(axis=1)
     spread = np.linalg.norm(relative - mean[:, None], axis=2).mean(axis=1)
     return {
