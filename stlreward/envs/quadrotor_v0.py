@@ -136,6 +136,19 @@ class TaskOptions:
         return base + 3 * sum(extra is not None for extra in extras)
 
 
+def _fraction(name: str, value: float, *, zero: bool) -> float:
+    """``value`` as a float if it lies in [0, 1] (``zero``) or (0, 1].
+
+    Raises:
+        EnvError: it does not, naming ``name``.
+    """
+    low_ok = value >= 0 if zero else value > 0
+    if not (math.isfinite(value) and low_ok and value <= 1):
+        interval = "[0, 1]" if zero else "(0, 1]"
+        raise EnvError(f"{name} must be in {interval}, got {value!r}")
+    return float(value)
+
+
 def worst_step_reward(
     max_distance: float, max_speed: float, params: QuadrotorParams = CRAZYFLIE_2
 ) -> float:
@@ -694,9 +707,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
 
     @goal_scale.setter
     def goal_scale(self, scale: float) -> None:
-        if not (math.isfinite(scale) and 0 < scale <= 1):
-            raise EnvError(f"goal_scale must be in (0, 1], got {scale!r}")
-        self._batch.goal_scale = float(scale)
+        self._batch.goal_scale = _fraction("goal_scale", scale, zero=False)
 
     @property
     def near_goal_share(self) -> float:
@@ -711,9 +722,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
 
     @near_goal_share.setter
     def near_goal_share(self, share: float) -> None:
-        if not (math.isfinite(share) and 0 <= share <= 1):
-            raise EnvError(f"near_goal_share must be in [0, 1], got {share!r}")
-        self._batch.near_goal_share = float(share)
+        self._batch.near_goal_share = _fraction("near_goal_share", share, zero=True)
 
     @property
     def near_goal_scale(self) -> float:
@@ -727,9 +736,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
 
     @near_goal_scale.setter
     def near_goal_scale(self, scale: float) -> None:
-        if not (math.isfinite(scale) and 0 < scale <= 1):
-            raise EnvError(f"near_goal_scale must be in (0, 1], got {scale!r}")
-        self._batch.near_goal_scale = float(scale)
+        self._batch.near_goal_scale = _fraction("near_goal_scale", scale, zero=False)
 
     @property
     def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]

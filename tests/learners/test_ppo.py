@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -113,17 +114,18 @@ def _sb3_parameters(policy: Any) -> list[torch.Tensor]:
     return [p.detach().clone() for p in out]
 
 
+PLAIN = PPOSettings(
+    n_envs=2,
+    n_steps=16,
+    batch_size=12,
+    n_epochs=3,
+    learning_rate=1e-3,
+    ent_coef=0.01,
+    pi_arch=(16, 8),
+    vf_arch=(8,),
+)
 SETTINGS = {
-    "plain": PPOSettings(
-        n_envs=2,
-        n_steps=16,
-        batch_size=12,
-        n_epochs=3,
-        learning_rate=1e-3,
-        ent_coef=0.01,
-        pi_arch=(16, 8),
-        vf_arch=(8,),
-    ),
+    "plain": PLAIN,
     "clipped values": PPOSettings(
         n_envs=3,
         n_steps=8,
@@ -135,19 +137,7 @@ SETTINGS = {
         pi_arch=(16,),
         vf_arch=(16, 16),
     ),
-    "gSDE": PPOSettings(
-        n_envs=2,
-        n_steps=16,
-        batch_size=12,
-        n_epochs=3,
-        learning_rate=1e-3,
-        ent_coef=0.01,
-        log_std_init=-1.0,
-        use_sde=True,
-        sde_sample_freq=4,
-        pi_arch=(16, 8),
-        vf_arch=(8,),
-    ),
+    "gSDE": dataclasses.replace(PLAIN, log_std_init=-1.0, use_sde=True, sde_sample_freq=4),
     "target kl": PPOSettings(
         n_envs=2,
         n_steps=16,
