@@ -38,6 +38,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--steps", type=int, default=3_000_000)
     parser.add_argument("--every", type=int, default=500_000)
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds first … first + seeds - 1")
     parser.add_argument("--arm", default="vanilla")
     parser.add_argument("--set", action="append", default=[], help="section.key=JSON")
     parser.add_argument("--tag", default="x")
@@ -51,10 +52,11 @@ def main() -> None:
         design.setdefault(section, {})[name] = json.loads(value)
     config = from_mapping(q.QuadrotorConfig, {**design, "arms": [args.arm], "seeds": 1})
     learner, total = config.learner, args.seeds * config.learner.n_envs
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     env = q.training_env(total, config.env, learner.gamma)
     trainer = PPOTrainer(
         env,
-        list(range(args.seeds)),
+        seeds,
         arms.make_shaper(args.arm, config.shaping, DT),
         learner.ppo_settings(),
         q.SIGNALS,
@@ -84,7 +86,7 @@ def main() -> None:
                 f"c{np.mean(m['crash']):.2f} d{np.mean(m['final_distance']):.3f} "
                 f"(median {np.median(m['final_distance']):.3f})"
             )
-            saved[f"states{k}"] = episodes.states
+            saved[f"states{seeds[k]}"] = episodes.states
         if args.save:  # the last evaluation's episodes, for a closer look
             np.savez_compressed(args.save, **saved)
         lengths = [episode.length for episode in trainer.episodes[-2000:]]
@@ -99,7 +101,7 @@ def main() -> None:
     if args.policies:
         Path(args.policies).mkdir(parents=True, exist_ok=True)
         for k in range(args.seeds):
-            trainer.agent(k).save(Path(args.policies) / f"seed{k}.pt")
+            trainer.agent(k).save(Path(args.policies) / f"seed{seeds[k]}.pt")
 
 
 if __name__ == "__main__":
