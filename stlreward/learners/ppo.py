@@ -820,10 +820,8 @@ class PPOTrainer:
         for step in range(steps):
             obs = self._normalized(torch.from_numpy(self._obs).view(agents, n, self.obs_dim))
             with torch.no_grad():
-                (mean, std, features), values = (
-                    self.policy.distribution(obs),
-                    self.policy.values(obs),
-                )
+                mean, std, features = self.policy.distribution(obs)
+                values = self.policy.values(obs)
                 if features is None:  # Normal.rsample: loc + ε · scale, ε the agent's own
                     noise = self._normals(n, self.action_dim) * std
                 else:  # gSDE: the hidden layer times the sub-environment's matrix
