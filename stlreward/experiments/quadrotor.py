@@ -52,6 +52,7 @@ import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.controllers import GeometricController
 from stlreward.envs.quadrotor_v0 import (
+    ABSOLUTE_COLUMNS,
     DEFAULT_MAX_EPISODE_STEPS,
     DT,
     TaskOptions,
@@ -188,6 +189,11 @@ class LearnerConfig:
     """None: that standard deviation weighs every step since the start alike (Gymnasium's
     rule); n: it forgets, weighing about the last n steps of each sub-environment, so that the
     first episodes' crashes stop setting the scale once the policy flies"""
+    policy_inputs: Literal["all", "relative"] = "all"
+    """``"all"``: the policy sees the whole observation; ``"relative"``: not the absolute
+    position nor the goal (observation values 0–2 and 12–14), only the goal relative to the
+    position (needs ``env.extended_observation``), so that where it holds still cannot depend
+    on where in the room the goal is; the value network still sees everything"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
@@ -198,6 +204,8 @@ class LearnerConfig:
                 f"learner.implementation must be 'vectorized' or 'sb3', received "
                 f"{self.implementation!r}"
             )
+        if self.policy_inputs == "relative" and self.implementation == "sb3":
+            raise ConfigError("learner.policy_inputs = 'relative' needs the vectorized learner")
         if self.reward_norm_memory is not None and not self.normalize_rewards:
             raise ConfigError("learner.reward_norm_memory needs learner.normalize_rewards = true")
         if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
@@ -227,6 +235,7 @@ class LearnerConfig:
             sde_sample_freq=self.sde_sample_freq,
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
+            policy_ignores=ABSOLUTE_COLUMNS if self.policy_inputs == "relative" else (),
         )
 
 
@@ -362,6 +371,11 @@ class QuadrotorConfig:
 
     def __post_init__(self) -> None:
         arms.check_runs(self)
+        if self.learner.policy_inputs == "relative" and not self.env.extended_observation:
+            raise ConfigError(
+                "learner.policy_inputs = 'relative' needs env.extended_observation = true: "
+                "without it the policy would not see the goal at all"
+            )
         if self.env.curriculum_steps and self.learner.implementation == "sb3":
             raise ConfigError("env.curriculum_steps is implemented by the vectorized learner only")
         evaluation = self.evaluation

@@ -8,7 +8,9 @@ agent runs SB3's algorithm with SB3's defaults (``MlpPolicy`` on a ``Box`` actio
   (``vf_arch``), orthogonal initialisation with gains √2 (hidden layers), 0.01 (mean) and 1
   (value), a state-independent ``log_std`` initialised to ``log_std_init``; Adam with
   ``eps = 1e-5`` (what SB3 sets for ``ActorCriticPolicy``). With ``use_sde``, SB3's
-  generalised state-dependent exploration instead (gSDE, Raffin et al. 2021; below).
+  generalised state-dependent exploration instead (gSDE, Raffin et al. 2021; below). With
+  ``policy_ignores``, the mean network reads only the other observation features while the
+  value network reads them all (an asymmetric actor-critic; not in SB3).
 * **Rollouts**: ``n_steps`` steps of each agent's ``n_envs`` sub-environments; the unclipped
   Gaussian sample is stored and its clip to the action bounds is what the environment gets.
   Rewards are the shaper's, from one :class:`~stlreward.shaping.PartialSignalRecorder` over
@@ -152,6 +154,11 @@ class PPOSettings:
     start of each rollout; SB3's option, where -1 means the same)"""
     pi_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the policy's tanh MLP"""
+    policy_ignores: tuple[int, ...] = ()
+    """observation features (indices) the policy's mean network never sees, nor gSDE's noise;
+    the value network sees every feature (an asymmetric actor-critic, as in Pinto et al.
+    2018, when set). E.g. coordinates a task's dynamics do not depend on, so that the policy
+    cannot make its actions depend on them"""
     vf_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the value's tanh MLP"""
     adam_eps: float = 1e-5
@@ -194,6 +201,13 @@ class PPOSettings:
         freq = self.sde_sample_freq
         if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
             raise LearnerError(f"PPOSettings: sde_sample_freq must be >= 0, received {freq}")
+        ignores = self.policy_ignores
+        if any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in ignores) or len(
+            set(ignores)
+        ) != len(ignores):
+            raise LearnerError(
+                f"PPOSettings: policy_ignores must be distinct indices >= 0, received {ignores}"
+            )
         if min((*self.pi_arch, *self.vf_arch), default=1) < 1:
             raise LearnerError(
                 f"PPOSettings: layer widths must be positive, received pi_arch {self.pi_arch} "
@@ -257,8 +271,16 @@ class BatchedActorCritic(torch.nn.Module):
         super().__init__()
         pi_seeds, vf_seeds = zip(*(_derived_seeds(seed, 2) for seed in seeds), strict=True)
         root2 = math.sqrt(2)
+        seen = [i for i in range(obs_dim) if i not in settings.policy_ignores]
+        if len(seen) + len(settings.policy_ignores) != obs_dim or not seen:
+            raise LearnerError(
+                f"policy_ignores {settings.policy_ignores} must name some but not all of the "
+                f"observation's {obs_dim} features (indices 0 … {obs_dim - 1})"
+            )
+        # None when the policy sees everything: the common case skips an index_select.
+        self.policy_features = torch.tensor(seen) if settings.policy_ignores else None
         self.pi = BatchedMLP(
-            [obs_dim, *settings.pi_arch, action_dim],
+            [len(seen), *settings.pi_arch, action_dim],
             pi_seeds,
             torch.tanh,
             gains=[root2] * len(settings.pi_arch) + [0.01],
@@ -301,9 +323,9 @@ class BatchedActorCritic(torch.nn.Module):
         with gSDE the last hidden layer ``(S, B, hidden)`` the noise is a function of (without
         gradient), else None."""
         if not self.state_dependent:
-            mean = self.pi(obs)
+            mean = self.pi(self._policy_view(obs))
             return mean, torch.ones_like(mean) * self.log_std.exp(), None
-        latent = self.pi.hidden(obs)
+        latent = self.pi.hidden(self._policy_view(obs))
         features = latent.detach()
         variance = torch.bmm(features**2, self.log_std.exp() ** 2)
         return self.pi.head(latent), torch.sqrt(variance + _SDE_EPSILON), features
@@ -312,10 +334,16 @@ class BatchedActorCritic(torch.nn.Module):
         """Actions at ``obs``: the mean, or a draw from torch's global generator of each step's
         Gaussian (with gSDE, its state-dependent variance, without holding the noise)."""
         if deterministic:
-            actions: torch.Tensor = self.pi(obs)
+            actions: torch.Tensor = self.pi(self._policy_view(obs))
             return actions
         mean, std, _ = self.distribution(obs)
         return mean + torch.randn_like(mean) * std
+
+    def _policy_view(self, obs: torch.Tensor) -> torch.Tensor:
+        """The features of ``obs`` the mean network sees (all but ``policy_ignores``)."""
+        if self.policy_features is None:
+            return obs
+        return obs.index_select(-1, self.policy_features)
 
 
 def _log_prob(actions: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
@@ -437,7 +465,7 @@ class PPOAgent:
     ) -> None:
         self.settings, self.policy, self.obs_stats = settings, policy, obs_stats
         self.low, self.high = low, high
-        self.obs_dim = int(policy.pi.sizes[0])
+        self.obs_dim = int(policy.vf.sizes[0])
 
     @torch.no_grad()
     def predict(
@@ -491,11 +519,11 @@ class PPOAgent:
             raise LearnerError(f"{path} holds no saved PPOAgent (its format is not {cls.FORMAT})")
         try:
             values = dict(data["settings"])
-            for name in ("pi_arch", "vf_arch"):
-                values[name] = tuple(values[name])
+            for name in ("pi_arch", "vf_arch", "policy_ignores"):
+                values[name] = tuple(values.get(name, ()))
             settings = PPOSettings(**values)
             state = data["state"]
-            obs_dim = int(state["pi.weights.0"].shape[1])
+            obs_dim = int(state["vf.weights.0"].shape[1])
             policy = BatchedActorCritic(obs_dim, int(data["action_dim"]), [0], settings)
             policy.load_state_dict(state)
         except (KeyError, TypeError, RuntimeError) as error:

@@ -14,6 +14,7 @@ import pytest
 
 import stlreward as sr
 from stlreward.cli.main import main
+from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms, quadrotor
 from stlreward.experiments._sb3 import steps_to_solve, summary
@@ -140,11 +141,33 @@ def test_config_defaults_are_table_ii() -> None:
         ({"steps": 0}, "must be positive"),
         ({"evaluation": {"trajectories": 30}}, r"trajectories must be in 0 … episodes \(20\)"),
         ({"learner": {"n_epoch": 4}}, "unknown key 'n_epoch'"),
+        ({"learner": {"policy_inputs": "relative"}}, "needs env.extended_observation"),
+        ({"learner": {"policy_inputs": "relativ"}}, r"must be one of \('all', 'relative'\)"),
+        (
+            {"learner": {"policy_inputs": "relative", "implementation": "sb3"}},
+            "needs the vectorized learner",
+        ),
     ],
 )
 def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         from_mapping(QuadrotorConfig, data)
+
+
+def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
+    config = from_mapping(
+        QuadrotorConfig,
+        {"env": {"extended_observation": True}, "learner": {"policy_inputs": "relative"}},
+    )
+    ignored = config.learner.ppo_settings().policy_ignores
+    # the ignored columns are the STL signals' position and goal, and only those ...
+    signals = quadrotor.SIGNALS
+    assert sorted(ignored) == [*range(24)[signals["pos"]], *range(24)[signals["goal"]]]
+    # ... whose difference the policy still sees
+    env = QuadrotorVectorEnv(3, task=config.env.task(config.learner.gamma))
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(obs[:, 16:19], obs[:, 12:15] - obs[:, 0:3], atol=1e-6)
+    assert LearnerConfig().ppo_settings().policy_ignores == ()
 
 
 def test_summary_and_steps_to_solve() -> None:

@@ -499,6 +499,12 @@ def test_bad_settings_and_environments_are_refused() -> None:
         PPOSettings(gamma=1.5)
     with pytest.raises(LearnerError, match="sde_sample_freq"):
         PPOSettings(use_sde=True, sde_sample_freq=-1)
+    for ignores in [(1, 1), (-1,), (True,)]:
+        with pytest.raises(LearnerError, match="policy_ignores must be distinct"):
+            PPOSettings(policy_ignores=ignores)
+    for ignores in [(3,), (0, 1, 2)]:  # the pendulum has features 0, 1, 2
+        with pytest.raises(LearnerError, match="some but not all of the observation's 3"):
+            PPOTrainer(_pendulums(1), [0], EnvReward(), PPOSettings(policy_ignores=ignores))
     with pytest.raises(LearnerError, match="3 sub-environments; S · n_envs = 4"):
         PPOTrainer(_pendulums(3), [0, 1], EnvReward(), PPOSettings(n_envs=2))
     next_step = SyncVectorEnv([lambda: gym.make("Pendulum-v1")] * 2)
@@ -516,6 +522,32 @@ def test_bad_settings_and_environments_are_refused() -> None:
     trainer = PPOTrainer(_pendulums(1), [0], EnvReward(), PPOSettings())
     with pytest.raises(LearnerError, match=r"shape \(1, B, 3\)"):
         trainer.act(np.zeros((2, 4, 3)))
+
+
+@pytest.mark.parametrize("use_sde", [False, True])
+def test_the_policy_never_sees_the_features_it_ignores_and_the_critic_does(
+    use_sde: bool,
+) -> None:
+    settings = PPOSettings(
+        n_envs=2, n_steps=8, batch_size=8, n_epochs=2, policy_ignores=(0,), use_sde=use_sde
+    )
+    trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
+    trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
+    obs = torch.as_tensor(np.random.default_rng(1).normal(size=(2, 9, 3)), dtype=torch.float32)
+    moved = obs.clone()
+    moved[..., 0] += 5.0
+    actions = torch.zeros(2, 9, 1)
+    policy = trainer.policy
+    values, log_prob, _ = policy.evaluate(obs, actions)
+    moved_values, moved_log_prob, _ = policy.evaluate(moved, actions)
+    torch.testing.assert_close(moved_log_prob, log_prob, rtol=0, atol=0)
+    torch.testing.assert_close(
+        policy.sample(moved, deterministic=True), policy.sample(obs, deterministic=True)
+    )
+    assert (moved_values - values).abs().min() > 0  # the value network reads feature 0
+    seen = obs.clone()
+    seen[..., 2] += 5.0
+    assert not torch.equal(policy.sample(seen, deterministic=True), policy.sample(obs, True))
 
 
 def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> None:
@@ -551,11 +583,17 @@ def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> N
         PPOSettings(learning_rate_end=-1.0)
 
 
+@pytest.mark.parametrize("policy_ignores", [(), (1,)])
 def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
-    tmp_path: Path,
+    tmp_path: Path, policy_ignores: tuple[int, ...]
 ) -> None:
     settings = PPOSettings(
-        n_envs=2, n_steps=8, batch_size=16, n_epochs=2, normalize_observations=True
+        n_envs=2,
+        n_steps=8,
+        batch_size=16,
+        n_epochs=2,
+        normalize_observations=True,
+        policy_ignores=policy_ignores,
     )
     trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
     trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
