@@ -86,6 +86,9 @@ def main() -> None:
     args = parser.parse_args()
     steps, seeds = (2000, 4) if args.quick else (args.steps, args.seeds)
     torch.set_num_threads(1)
+    # torch imports its compiler stack (torch._dynamo, seconds) at the first optimizer either
+    # path builds; a study pays that once per process, so neither timing below should.
+    torch.optim.Adam([torch.zeros(1, requires_grad=True)])
     print(f"cart-pole study, Table I's Double DQN, 4 arms, {steps} steps per run, 1 torch thread")
     rates = {}
     for path, agents in (("sb3", 1), ("vectorized", seeds)):

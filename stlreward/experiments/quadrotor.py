@@ -393,6 +393,9 @@ LEARNING_DESIGN: dict[str, Any] = {
         "max_distance": 2.5,
         "max_speed": 5.0,
         "extended_observation": True,
+        # (goal - position) / 0.1 m clipped to +-1: the last 10 cm of the approach over the
+        # policy's whole input range, for the position gain that holding within 5 cm needs
+        "near_goal_error": 0.1,
     },
     "learner": {
         "gamma": 0.995,
@@ -412,6 +415,9 @@ LEARNING_DESIGN: dict[str, Any] = {
         # a return std over about the last 2 000 steps of each sub-env: the first episodes'
         # crash values (terminal -12 100) no longer shrink a flying policy's rewards to nothing
         "reward_norm_memory": 2000,
+        # the policy does not read the absolute position and goal, only their difference, so
+        # where it comes to rest cannot depend on where the goal is (the critic reads all)
+        "policy_inputs": "relative",
     },
     # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
     "shaping": {

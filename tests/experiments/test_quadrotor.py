@@ -18,7 +18,7 @@ from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms, quadrotor
 from stlreward.experiments._sb3 import steps_to_solve, summary
-from stlreward.experiments.config import ConfigError, from_mapping
+from stlreward.experiments.config import ConfigError, from_mapping, load_config
 from stlreward.experiments.quadrotor import (
     EnvConfig,
     EvaluationConfig,
@@ -30,6 +30,7 @@ from stlreward.experiments.runner import NoRunsError
 from stlreward.learners.ppo import PPOAgent
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
+CONFIGS = Path(__file__).parents[2] / "examples" / "configs"
 
 
 class ConstantController:
@@ -152,6 +153,14 @@ def test_config_defaults_are_table_ii() -> None:
 def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         from_mapping(QuadrotorConfig, data)
+
+
+def test_the_design_config_file_is_the_learning_design() -> None:
+    """``quadrotor_v7.toml`` writes out LEARNING_DESIGN, the design of the results page."""
+    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v7.toml")
+    design = quadrotor.learning_design()
+    for section in ("env", "learner", "shaping"):
+        assert getattr(written, section) == getattr(design, section)
 
 
 def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:

@@ -1,12 +1,24 @@
 """Where trained policies stop: each run's saved policy flown on the held-out episodes.
 
-For every run folder under RUN_ROOT with a ``policy.pt`` (a vectorised quadrotor run), flies the
-evaluation episodes of the folder's resolved ``config.json`` again with that policy and prints,
-over the last second of each episode, the mean offset from the goal (its length, its height
-part: positive = below the goal, its horizontal part) and the spread of the position about
-that mean, as medians over the episodes; then the medians over each arm's seeds::
+For every run folder under ROOT with a ``policy.pt`` (a vectorised quadrotor run), or every
+``*.pt`` file in ROOT (the policies ``explore.py --policies`` saves), flies the evaluation
+episodes of the resolved config (ROOT's ``config.json``, or ``--config``) again with that
+policy and prints, over the last second of each episode, as medians over the episodes:
 
-    python docs/results/quadrotor-ablation/offsets.py runs/quadrotor-v5
+* ``offset``: the mean offset from the goal, its length; ``below`` its height part (positive:
+  below the goal) and ``horizontal`` its horizontal length;
+* ``spread``: how far the position wanders about that mean;
+* ``body_bias``: the horizontal offset turned into the frame of the quadrotor's heading (yaw):
+  the part of the offset a policy keeps whatever its heading;
+* ``follows_goal``: the correlation over the episodes between the goal's x (and y) and the
+  offset's, averaged over the two axes: near 0 when where a policy stops does not depend on
+  where the goal is;
+
+then the medians over each arm's seeds::
+
+    python docs/results/quadrotor-ablation/offsets.py runs/quadrotor-v7
+    python docs/results/quadrotor-ablation/offsets.py runs/abl/v35s0 \
+        --config runs/quadrotor-memory/config.json
 """
 
 from __future__ import annotations
@@ -23,21 +35,30 @@ from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
 
 LAST_SECOND = 200  # steps at 200 Hz
+YAW = 5  # observation index of the yaw angle (roll, pitch, yaw at 3, 4, 5)
 
 
 def offsets(states: np.ndarray) -> dict[str, float]:
-    """Median over episodes of the last second's offset (observations ``(E, T, obs)``, whose
-    values 16:19 are the goal relative to the position), over the episodes that ran to the
-    time limit (one that left the region has no last second)."""
-    relative = states[:, -LAST_SECOND:, 16:19]
-    relative = relative[~np.isnan(relative).any(axis=(1, 2))]  # episodes that ran to the end
+    """Medians over episodes of the last second (observations ``(E, T, obs)``, whose values
+    16:19 are the goal relative to the position), over the episodes that ran to the time limit
+    (one that left the region has no last second)."""
+    last = states[:, -LAST_SECOND:]
+    last = last[~np.isnan(last[:, :, 16:19]).any(axis=(1, 2))]  # episodes that ran to the end
+    relative = last[:, :, 16:19]
     mean = relative.mean(axis=1)
     spread = np.linalg.norm(relative - mean[:, None], axis=2).mean(axis=1)
+    yaw = last[:, :, YAW].mean(axis=1)
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    body = np.stack([cos * mean[:, 0] + sin * mean[:, 1], -sin * mean[:, 0] + cos * mean[:, 1]])
+    goal = last[:, 0, 12:14]
+    follows = [np.corrcoef(goal[:, axis], mean[:, axis])[0, 1] for axis in (0, 1)]
     return {
         "offset": float(np.median(np.linalg.norm(mean, axis=1))),
         "below": float(np.median(mean[:, 2])),
         "horizontal": float(np.median(np.linalg.norm(mean[:, :2], axis=1))),
         "spread": float(np.median(spread)),
+        "body_bias": float(np.linalg.norm(np.median(body, axis=1))),
+        "follows_goal": float(np.mean(follows)),
     }
 
 
@@ -45,20 +66,23 @@ def main() -> None:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("root", type=Path)
+    parser.add_argument("--config", type=Path, help="default: ROOT/config.json")
     args = parser.parse_args()
-    config = load_config(q.QuadrotorConfig, args.root / "config.json")
+    config = load_config(q.QuadrotorConfig, args.config or args.root / "config.json")
+    policies = sorted(args.root.glob("*/policy.pt")) or sorted(args.root.glob("*.pt"))
     by_arm: dict[str, list[dict[str, float]]] = defaultdict(list)
-    for policy in sorted(args.root.glob("*/policy.pt")):
+    for policy in policies:
+        name = policy.parent.name if policy.name == "policy.pt" else policy.stem
         agent = PPOAgent.load(policy)
         episodes = q.rollout(agent, config.evaluation, config.env, config.learner.gamma)
         row = offsets(episodes.states)
-        by_arm[policy.parent.name.split("__")[0]].append(row)
-        print(policy.parent.name, " ".join(f"{k} {v:.3f}" for k, v in row.items()), flush=True)
+        by_arm[name.split("__")[0] if "__" in name else args.root.name].append(row)
+        print(name, " ".join(f"{k} {v:.3f}" for k, v in row.items()), flush=True)
     for arm, rows in by_arm.items():
         medians = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
         print(
             f"{arm} ({len(rows)} seeds, medians) "
-            + " ".join(f"{k} {v:.3f} m" for k, v in medians.items())
+            + " ".join(f"{k} {v:.3f}" for k, v in medians.items())
         )
 
 
