@@ -418,8 +418,9 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     held-out episodes the policy stays in the air and inside the region longer, ends at less
     than a tenth of the untrained policy's distance from its goal (the untrained policy's mean
     action is about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away),
-    and reaches some goals. In the 10-seed run of the design every seed did at 3M: 0.065 to
-    0.22 m, success 10 to 65 % (docs/results/quadrotor.md)."""
+    and reaches some goals. In the 10-seed run of the design (v7) 9 of 10 seeds did at 3M:
+    0.016 to 0.22 m, success 15 to 100 %; seed 1 had not flown in (0.84 m, success 5 %;
+    docs/results/quadrotor.md)."""
     design = quadrotor.learning_design()
     config = dataclasses.replace(
         design,
