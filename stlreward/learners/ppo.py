@@ -154,13 +154,13 @@ class PPOSettings:
     start of each rollout; SB3's option, where -1 means the same)"""
     pi_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the policy's tanh MLP"""
+    vf_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the value's tanh MLP"""
     policy_ignores: tuple[int, ...] = ()
     """observation features (indices) the policy's mean network never sees, nor gSDE's noise;
     the value network sees every feature (an asymmetric actor-critic, as in Pinto et al.
     2018, when set). E.g. coordinates a task's dynamics do not depend on, so that the policy
     cannot make its actions depend on them"""
-    vf_arch: tuple[int, ...] = (64, 64)
-    """hidden layers of the value's tanh MLP"""
     adam_eps: float = 1e-5
     """Adam's ε (SB3 sets 1e-5 for its actor-critic policies)"""
 
@@ -202,9 +202,8 @@ class PPOSettings:
         if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
             raise LearnerError(f"PPOSettings: sde_sample_freq must be >= 0, received {freq}")
         ignores = self.policy_ignores
-        if any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in ignores) or len(
-            set(ignores)
-        ) != len(ignores):
+        indices = all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in ignores)
+        if not indices or len(set(ignores)) != len(ignores):
             raise LearnerError(
                 f"PPOSettings: policy_ignores must be distinct indices >= 0, received {ignores}"
             )
@@ -519,8 +518,9 @@ class PPOAgent:
             raise LearnerError(f"{path} holds no saved PPOAgent (its format is not {cls.FORMAT})")
         try:
             values = dict(data["settings"])
+            values.setdefault("policy_ignores", ())  # agents saved before the option
             for name in ("pi_arch", "vf_arch", "policy_ignores"):
-                values[name] = tuple(values.get(name, ()))
+                values[name] = tuple(values[name])
             settings = PPOSettings(**values)
             state = data["state"]
             obs_dim = int(state["vf.weights.0"].shape[1])
