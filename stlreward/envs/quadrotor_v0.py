@@ -46,7 +46,6 @@ __all__ = [
     "OBS_DIM",
     "EXTENDED_OBS_DIM",
     "DEFAULT_MAX_EPISODE_STEPS",
-    "ABSOLUTE_COLUMNS",
     "worst_step_reward",
 ]
 
@@ -55,9 +54,6 @@ DT = 0.005
 OBS_DIM = 16
 EXTENDED_OBS_DIM = 23
 """The paper's 16 values, then the goal relative to the position (3) and the rotor speeds (4)."""
-ABSOLUTE_COLUMNS = (0, 1, 2, 12, 13, 14)
-"""The observation's absolute coordinates: the position and the goal (the dynamics depend on
-neither, only on the goal relative to the position; the ground aside)."""
 DEFAULT_MAX_EPISODE_STEPS = 1000
 """Default time limit: 1000 steps = 5 s, the horizon of the paper's spec (7)."""
 

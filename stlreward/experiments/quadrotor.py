@@ -52,7 +52,6 @@ import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.controllers import GeometricController
 from stlreward.envs.quadrotor_v0 import (
-    ABSOLUTE_COLUMNS,
     DEFAULT_MAX_EPISODE_STEPS,
     DT,
     TaskOptions,
@@ -120,6 +119,12 @@ ENV_ID = "stlreward/Quadrotor-v0"
 SPEC = "G(F[0,5](norm(pos - goal) <= 0.05) & norm(omega) <= 5 deg/s)"
 SIGNALS = {"pos": slice(0, 3), "goal": slice(12, 15), "omega": slice(9, 12)}
 """Spec (7)'s signals in the observation: position, goal, body rates (vector signals)."""
+ABSOLUTE_COLUMNS = tuple(
+    column for name in ("pos", "goal") for column in range(SIGNALS[name].start, SIGNALS[name].stop)
+)
+"""The observation's absolute coordinates, the position and the goal, which
+``learner.policy_inputs = "relative"`` hides from the policy (the dynamics depend on neither,
+only on the goal relative to the position; the ground aside)."""
 ARMS = arms.ARMS
 GOAL_RADIUS = 0.05
 """Spec (7): within 5 cm of the goal ..."""

@@ -169,13 +169,13 @@ def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
         {"env": {"extended_observation": True}, "learner": {"policy_inputs": "relative"}},
     )
     ignored = config.learner.ppo_settings().policy_ignores
-    # the ignored columns are the STL signals' position and goal, and only those ...
-    signals = quadrotor.SIGNALS
-    assert sorted(ignored) == [*range(24)[signals["pos"]], *range(24)[signals["goal"]]]
+    # the ignored columns are the position and the goal, and only those ...
+    assert ignored == (0, 1, 2, 12, 13, 14)
     # ... whose difference the policy still sees
     env = QuadrotorVectorEnv(3, task=config.env.task(config.learner.gamma))
     obs, _ = env.reset(seed=0)
-    np.testing.assert_allclose(obs[:, 16:19], obs[:, 12:15] - obs[:, 0:3], atol=1e-6)
+    position, goal = obs[:, list(ignored[:3])], obs[:, list(ignored[3:])]
+    np.testing.assert_allclose(obs[:, 16:19], goal - position, atol=1e-6)
     assert LearnerConfig().ppo_settings().policy_ignores == ()
 
 
