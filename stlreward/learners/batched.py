@@ -11,7 +11,7 @@ step that is not elementwise: :func:`clip_grad_norm_per_agent` clips each agent 
 never across agents.
 
 We write the stacked MLP by hand rather than with ``torch.func.stack_module_state`` + ``vmap``
-because ``baddbmm`` over ``(S, in, out)`` weights is the same arithmetic without functorch's
+because batched products over ``(S, in, out)`` weights are the same arithmetic without functorch's
 per-call overhead, which dominates networks this small (64×64 on 4 inputs), and because the
 parameters stay ordinary leaf tensors that ``torch.optim.Adam`` and ``state_dict`` handle as usual.
 
@@ -80,6 +80,9 @@ class BatchedMLP(torch.nn.Module):
         if gains is not None and len(gains) != len(sizes) - 1:
             raise LearnerError(f"need one gain per layer ({len(sizes) - 1}), received {gains}")
         self.sizes, self.activation = tuple(int(s) for s in sizes), activation
+        # Applied to each layer's fresh output, so torch's in-place twin does (their gradients
+        # read the result, not the input): a new 40 × 64 × 64 tensor costs as much as the op.
+        self._activate = _IN_PLACE.get(activation, activation)
         agents = len(seeds)
         layers = list(zip(self.sizes[:-1], self.sizes[1:], strict=True))
         self.weights = torch.nn.ParameterList(
@@ -123,13 +126,13 @@ class BatchedMLP(torch.nn.Module):
         no hidden layer)."""
         x = inputs
         for weight, bias in self._layers[:-1]:
-            x = self.activation(torch.baddbmm(bias, x, weight))
+            x = self._activate(_affine(x, weight, bias))
         return x
 
     def head(self, latent: torch.Tensor) -> torch.Tensor:
         """The output layer on :meth:`hidden`'s activations."""
         weight, bias = self._layers[-1]
-        return torch.baddbmm(bias, latent, weight)
+        return _affine(latent, weight, bias)
 
     def copy_agents_(self, source: BatchedMLP, agents: torch.Tensor | slice | None = None) -> None:
         """Copy the parameters of ``agents`` (default: all) from ``source`` (e.g. a target net)."""
@@ -144,6 +147,16 @@ class BatchedMLP(torch.nn.Module):
             for layer, linear in enumerate(linears):
                 self.weights[layer][agent] = linear.weight.T
                 self.biases[layer][agent, 0] = linear.bias
+
+
+_IN_PLACE: dict[Activation, Activation] = {torch.relu: torch.relu_, torch.tanh: torch.tanh_}
+
+
+def _affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """``x @ weight + bias`` per agent. Not ``baddbmm(bias, x, weight)``: its broadcast of the
+    ``(S, 1, out)`` bias costs a third of the product at these sizes, an in-place add of the
+    product's fresh output far less (neither gradient reads the product's value)."""
+    return torch.bmm(x, weight).add_(bias)
 
 
 def clip_grad_norm_per_agent(

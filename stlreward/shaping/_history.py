@@ -60,6 +60,20 @@ class Batch:
     truncated: NDArray[np.bool_]
     env_rewards: FloatArray
 
+    def select(self, cells: IntArray | slice) -> Batch:
+        """The batch of ``cells`` only (still in time order if ``cells`` is increasing)."""
+        return Batch(
+            self.history,
+            self.env[cells],
+            self.column[cells],
+            self.run[cells],
+            self.episode[cells],
+            self.ended[cells],
+            self.terminated[cells],
+            self.truncated[cells],
+            self.env_rewards[cells],
+        )
+
     def window(self, cells: IntArray, length: int) -> dict[str, FloatArray]:
         """The ``length`` samples ending at each of ``cells``: ``(len(cells), length, ...)``."""
         return self.history.window(self.env[cells], self.column[cells], length)

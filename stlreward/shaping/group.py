@@ -30,8 +30,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import UsageError
-from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, joined
+from stlreward.errors import ShapingError, SignalShapeError, UsageError
+from stlreward.shaping._history import Batch, History
+from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, check_finite, joined
 
 __all__ = ["RecorderGroup"]
 
@@ -39,20 +40,44 @@ __all__ = ["RecorderGroup"]
 class RecorderGroup:
     """Recorders of consecutive blocks of sub-environments, as one recorder.
 
+    The group keeps one history of every sub-environment's samples and writes each batch of
+    steps into it once; each recorder labels, normalises and counts the cells of its own block.
+    So a group costs one recorder's bookkeeping per batch, plus each block's labelling, not
+    one recorder's bookkeeping per block (the cost a lock-step learner's few steps at a time
+    are dominated by). The recorders are the group's from then on: drive them through it.
+
     Args:
-        recorders: one per block, in the order of the blocks.
+        recorders: one per block, in the order of the blocks. They read one observation layout:
+            their signal maps must be equal.
 
     Raises:
-        UsageError: no recorders.
+        UsageError: no recorders, or signal maps that differ.
     """
 
     def __init__(self, recorders: Sequence[PartialSignalRecorder]) -> None:
         if not recorders:
             raise UsageError("RecorderGroup needs at least one recorder")
         self.recorders = list(recorders)
+        self.signal_map = self.recorders[0].signal_map
+        for k, recorder in enumerate(self.recorders):
+            if recorder.signal_map.sources != self.signal_map.sources:
+                raise UsageError(
+                    f"recorder {k} of the group maps signals {recorder.signal_map.sources}, "
+                    f"recorder 0 {self.signal_map.sources}: a group's recorders read one "
+                    "observation layout, so their signal maps must be equal"
+                )
         sizes = [recorder.num_envs for recorder in self.recorders]
         self.starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
         self.num_envs = int(self.starts[-1])
+        self._blocks = [
+            slice(int(start), int(stop))
+            for start, stop in zip(self.starts[:-1], self.starts[1:], strict=True)
+        ]
+        # every block's signals, and as much of each episode as the longest-reaching labeller
+        self._names = tuple(dict.fromkeys(n for r in self.recorders for n in r.signal_names))
+        memories = [recorder.labeller.memory for recorder in self.recorders]
+        self._memory = None if None in memories else max(m for m in memories if m is not None)
+        self.reset()
 
     @property
     def max_delay(self) -> int:
@@ -62,7 +87,7 @@ class RecorderGroup:
     @property
     def pending(self) -> NDArray[np.intp]:
         """Steps recorded but not yet delivered, per sub-environment: ``(num_envs,)``."""
-        return np.concatenate([recorder.pending for recorder in self.recorders])
+        return self._history.open.copy()
 
     def add_steps(
         self,
@@ -74,71 +99,87 @@ class RecorderGroup:
         env_rewards: ArrayLike | None = None,
         payloads: ArrayLike | None = None,
     ) -> Delivery:
-        """:meth:`PartialSignalRecorder.add_steps` of every block's recorder on its columns;
-        their deliveries joined, in group indices.
+        """:meth:`PartialSignalRecorder.add_steps` over the whole group: every block's steps
+        delivered as its recorder alone would, in group indices.
 
         Raises:
             UsageError: ``infos`` given: a block cannot be cut out of arbitrary infos, so a
                 group's signal maps read observations only.
+            SignalShapeError, SignalValueError, ShapingError: as the recorders' ``add_steps``.
         """
         if infos is not None:
             raise UsageError(
                 "RecorderGroup reads observations only: infos cannot be split between its "
                 "recorders (map signals to observation indices)"
             )
-        obs = (
-            {key: np.asarray(value) for key, value in next_obs.items()}
-            if isinstance(next_obs, Mapping)
-            else np.asarray(next_obs)
+        first: Any = (
+            next(iter(next_obs.values()), None) if isinstance(next_obs, Mapping) else next_obs
         )
-        flags = np.asarray(terminated), np.asarray(truncated)
-        rewards = None if env_rewards is None else np.asarray(env_rewards)
-        ids = None if payloads is None else np.asarray(payloads)
-        parts = []
-        for recorder, block in zip(self.recorders, self._columns(), strict=True):
-            delivery = recorder.add_steps(
-                {key: value[:, block] for key, value in obs.items()}
-                if isinstance(obs, dict)
-                else obs[:, block],
-                flags[0][:, block],
-                flags[1][:, block],
-                env_rewards=None if rewards is None else rewards[:, block],
-                payloads=ids if ids is None or ids.ndim == 1 else ids[:, block],
+        shape = (int(np.shape(first)[0]) if np.ndim(first) else 0, self.num_envs)
+        signals = self.signal_map(next_obs, None, self._names)
+        for name, value in signals.items():
+            if value.shape[:2] != shape:
+                raise SignalShapeError(
+                    f"signal {name!r} has shape {value.shape}; leading shape {shape} (steps, "
+                    f"the group's {self.num_envs} sub-environments) was expected"
+                )
+        ends = _per_step(terminated, "terminated", shape)
+        cuts = _per_step(truncated, "truncated", shape)
+        stepped = np.ones(shape, dtype=bool)
+        check_finite(signals, stepped, self._steps)
+        rewards = np.zeros(shape)
+        for recorder, block in zip(self.recorders, self._blocks, strict=True):
+            mine = {name: signals[name][:, block] for name in recorder.signal_names}
+            recorder.check_ranks(mine, (shape[0], block.stop - block.start))
+            given = None if env_rewards is None else np.asarray(env_rewards)[:, block]
+            rewards[:, block] = recorder.observed(
+                mine, stepped[:, block], ends[:, block], cuts[:, block], given
             )
-            parts.append(self._shifted(delivery, block.start))
-        return joined(parts)
+        ids = self._steps + np.arange(shape[0])[:, None] if payloads is None else payloads
+        ids = np.asarray(ids)
+        if ids.shape != shape:  # one payload per step, for every sub-environment
+            ids = np.broadcast_to(ids.reshape(shape[0], -1), shape)
+        batch = self._history.extend(signals, ids, stepped, ends, cuts, rewards)
+        self._steps += shape[0]
+        return self._delivered(batch)
 
     def flush(self, envs: ArrayLike | None = None, *, end_episodes: bool = False) -> Delivery:
         """:meth:`PartialSignalRecorder.flush` of the sub-environments ``envs`` (default: all),
         each by its own recorder."""
+        history = self._history
         chosen = np.arange(self.num_envs) if envs is None else np.asarray(envs, np.intp).ravel()
-        parts = []
-        for recorder, block in zip(self.recorders, self._columns(), strict=True):
-            mine = chosen[(chosen >= block.start) & (chosen < block.stop)] - block.start
-            if mine.size:
-                delivery = recorder.flush(mine, end_episodes=end_episodes)
-                parts.append(self._shifted(delivery, block.start))
-        return joined(parts)
+        cut = chosen[history.open[chosen] > 0]
+        delivery = self._delivered(history.cut(cut)) if cut.size else joined([])
+        if end_episodes:
+            history.length[chosen] = 0
+            for recorder, block in zip(self.recorders, self._blocks, strict=True):
+                mine = chosen[(chosen >= block.start) & (chosen < block.stop)] - block.start
+                if recorder.statistics is not None and mine.size:
+                    recorder.statistics.abandon(mine)
+        return delivery
 
     def reset(self) -> None:
-        """Forget every recorder's partial signals and episode histories."""
+        """Forget every partial signal and episode history."""
         for recorder in self.recorders:
             recorder.reset()
+        self._history = History(self.num_envs, self._memory)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)  # default payloads
 
-    def _columns(self) -> list[slice]:
-        return [
-            slice(int(start), int(stop))
-            for start, stop in zip(self.starts[:-1], self.starts[1:], strict=True)
-        ]
+    def _delivered(self, batch: Batch) -> Delivery:
+        """Each block's cells of ``batch`` labelled by its recorder, in group indices."""
+        parts = []
+        for recorder, block in zip(self.recorders, self._blocks, strict=True):
+            cells = np.flatnonzero((batch.env >= block.start) & (batch.env < block.stop))
+            if cells.size:
+                parts.append(recorder.delivered(batch.select(cells), block.start))
+        return joined(parts)
 
-    @staticmethod
-    def _shifted(delivery: Delivery, start: int) -> Delivery:
-        if not start or not len(delivery):
-            return delivery
-        return Delivery(
-            delivery.envs + start,
-            delivery.payloads,
-            delivery.rewards,
-            delivery.terminated,
-            delivery.truncated,
+
+def _per_step(value: ArrayLike, name: str, shape: tuple[int, int]) -> NDArray[np.bool_]:
+    flags = np.asarray(value, dtype=bool)
+    if flags.shape != shape:
+        raise ShapingError(
+            f"{name} needs shape {shape} (steps, the group's {shape[1]} sub-environments); "
+            f"received shape {flags.shape}"
         )
+    return flags

@@ -55,7 +55,14 @@ from stlreward.shaping.protocol import Labeller, Shaper
 from stlreward.shaping.signals import SignalMap, SignalSource
 from stlreward.shaping.statistics import RewardStatistics
 
-__all__ = ["Delivery", "PartialSignalRecorder", "ShapedStep", "Shaper", "joined"]
+__all__ = [
+    "Delivery",
+    "PartialSignalRecorder",
+    "ShapedStep",
+    "Shaper",
+    "check_finite",
+    "joined",
+]
 
 
 class ShapedStep(NamedTuple):
@@ -223,7 +230,7 @@ class PartialSignalRecorder:
             zeros = np.zeros((1, *shape))
         sources = self.signal_map.sources
         names = [name for name in self._names if not callable(sources[name])]
-        self._check_ranks(self.signal_map(zeros, None, names), (1,))
+        self.check_ranks(self.signal_map(zeros, None, names), (1,))
 
     def reset(self) -> None:
         """Forget every partial signal and episode history."""
@@ -332,12 +339,12 @@ class PartialSignalRecorder:
         history = self._history
         chosen = np.arange(self.num_envs) if envs is None else np.asarray(envs, dtype=np.intp)
         cut = chosen[history.open[chosen] > 0]  # none but with a labeller that waits
-        delivery = self._labelled(history.cut(cut)) if cut.size else _EMPTY
+        delivery = self.delivered(history.cut(cut)) if cut.size else self._normalized(_EMPTY)
         if end_episodes:
             history.length[chosen] = 0
             if self.statistics is not None:
                 self.statistics.abandon(chosen)
-        return self._normalized(delivery)
+        return delivery
 
     def _extend(
         self,
@@ -348,7 +355,27 @@ class PartialSignalRecorder:
         payloads: NDArray[Any],
         active: NDArray[np.bool_] | None,
     ) -> Delivery:
-        history = self._history
+        shape = terminated.shape
+        stepped = np.ones(shape, dtype=bool) if active is None else active
+        check_finite(signals, stepped, self._steps)
+        rewards = self.observed(signals, stepped, terminated, truncated, env_rewards)
+        if payloads.shape != shape:  # one payload per step, for every sub-environment
+            payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
+        batch = self._history.extend(signals, payloads, stepped, terminated, truncated, rewards)
+        self._steps += stepped.sum(axis=0)
+        return self.delivered(batch)
+
+    def observed(
+        self,
+        signals: Mapping[str, NDArray[np.float64]],
+        stepped: NDArray[np.bool_],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        env_rewards: ArrayLike | None,
+    ) -> NDArray[np.float64]:
+        """Feed K checked steps to the statistics; return their environment rewards,
+        ``(K, num_envs)`` (zeros for a shaper that does not read them). A
+        :class:`~stlreward.shaping.RecorderGroup` calls it with its block's columns."""
         shape = terminated.shape
         if self.shaper.needs_env_rewards:
             if env_rewards is None:
@@ -356,24 +383,36 @@ class PartialSignalRecorder:
             rewards = self._per_step(env_rewards, "env_rewards", np.float64, shape)
         else:
             rewards = np.zeros(shape)
-        stepped = np.ones(shape, dtype=bool) if active is None else active
-        self._check_finite(signals, stepped)
         if self.statistics is not None:
             self.statistics.observe(signals, stepped, terminated, truncated)
-        if payloads.shape != shape:  # one payload per step, for every sub-environment
-            payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
-        batch = history.extend(signals, payloads, stepped, terminated, truncated, rewards)
-        self._steps += stepped.sum(axis=0)
-        return self._normalized(self._labelled(batch))
+        return rewards
+
+    def delivered(self, batch: Batch, start: int = 0) -> Delivery:
+        """The steps ``batch`` completes, with their final rewards (terminal reward,
+        normalisation), counted by the statistics; sub-environments numbered as in the batch's
+        history, where this recorder's first is ``start`` (a
+        :class:`~stlreward.shaping.RecorderGroup`'s block)."""
+        delivery = self._labelled(batch)
+        if not start:
+            return self._normalized(delivery)
+        mine = self._normalized(replace(delivery, envs=delivery.envs - start))
+        return replace(mine, envs=mine.envs + start)
+
+    @property
+    def signal_names(self) -> tuple[str, ...]:
+        """The signals it extracts: the shaper's, then the statistics' others."""
+        return self._names
 
     def _labelled(self, batch: Batch) -> Delivery:
-        """The steps the labeller completes at ``batch``, no longer counted as open."""
+        """The steps the labeller completes at ``batch`` (in its history's sub-environment
+        indices), no longer counted as open there."""
+        history = batch.history
         parts = [
             self._part(batch, cells, rewards, back)
             for cells, rewards, back in self.labeller.label(batch)
         ]
         for part in parts:
-            self._history.open -= np.bincount(part.envs, minlength=self.num_envs)
+            history.open -= np.bincount(part.envs, minlength=history.n_envs)
         return joined(parts)
 
     def _normalized(self, delivery: Delivery) -> Delivery:
@@ -390,7 +429,7 @@ class PartialSignalRecorder:
         self, batch: Batch, cells: NDArray[np.intp], rewards: NDArray[np.float64], back: int
     ) -> Delivery:
         """The steps ``back`` … ``back - c + 1`` before each cell, with their rewards."""
-        history = self._history
+        history = batch.history
         assert history.payloads is not None  # the recorder's history keeps them
         envs = batch.env[cells]
         count = rewards.shape[1]
@@ -415,12 +454,18 @@ class PartialSignalRecorder:
         self, obs: ArrayLike | Mapping[str, ArrayLike], infos: Any, lead: tuple[int, ...]
     ) -> dict[str, NDArray[np.float64]]:
         signals = self.signal_map(obs, infos, self._names)
-        self._check_ranks(signals, lead)
+        self.check_ranks(signals, lead)
         return signals
 
-    def _check_ranks(
+    def check_ranks(
         self, signals: Mapping[str, NDArray[np.float64]], lead: tuple[int, ...]
     ) -> None:
+        """Check that each signal has leading shape ``lead`` and the rank the spec reads it
+        with (a vector for ``norm()`` or ``[i]``, else one number per step).
+
+        Raises:
+            SignalShapeError: a signal of another leading shape or rank.
+        """
         vectors = self._vectors  # the others must be one number per step
         for name, value in signals.items():
             if value.shape[: len(lead)] != lead:
@@ -442,24 +487,6 @@ class PartialSignalRecorder:
                     "one index, or use it as a vector in the spec (norm() or [i])"
                 )
 
-    def _check_finite(
-        self, signals: Mapping[str, NDArray[np.float64]], stepped: NDArray[np.bool_]
-    ) -> None:
-        """Refuse NaN or infinity in a step that counts, naming its step and sub-environment."""
-        for name, value in signals.items():
-            if math.isfinite(value.sum()):  # one reduction: the common case
-                continue
-            bad = ~np.isfinite(value).reshape(*stepped.shape, -1).all(axis=-1) & stepped
-            if bad.any():
-                k, env = (int(i) for i in np.argwhere(bad)[0])
-                step = int(self._steps[env] + stepped[:k, env].sum())
-                sample = value[k, env]
-                raise SignalValueError(
-                    f"signal {name!r} is {sample} at step {step} of sub-environment {env} "
-                    "(steps counted per sub-environment from the recorder's start); signals "
-                    "must be finite"
-                )
-
     def _per_step(
         self, value: ArrayLike, name: str, dtype: Any, shape: tuple[int, ...]
     ) -> NDArray[Any]:
@@ -472,6 +499,36 @@ class PartialSignalRecorder:
             f"{name} needs one entry per sub-environment (num_envs={self.num_envs}) and step, "
             f"shape {shape}; received shape {np.shape(value)}"
         )
+
+
+def check_finite(
+    signals: Mapping[str, NDArray[np.float64]],
+    stepped: NDArray[np.bool_],
+    steps: NDArray[np.int64],
+) -> None:
+    """Refuse NaN or infinity in a step that counts, naming its step and sub-environment.
+
+    Args:
+        signals: name to samples, leading shape ``(K, n)``.
+        stepped: ``(K, n)`` the steps that count.
+        steps: ``(n,)`` each sub-environment's steps before these (for the message).
+
+    Raises:
+        SignalValueError: a signal is not finite at a step that counts.
+    """
+    for name, value in signals.items():
+        if math.isfinite(value.sum()):  # one reduction: the common case
+            continue
+        bad = ~np.isfinite(value).reshape(*stepped.shape, -1).all(axis=-1) & stepped
+        if bad.any():
+            k, env = (int(i) for i in np.argwhere(bad)[0])
+            step = int(steps[env] + stepped[:k, env].sum())
+            sample = value[k, env]
+            raise SignalValueError(
+                f"signal {name!r} is {sample} at step {step} of sub-environment {env} "
+                "(steps counted per sub-environment from the recorder's start); signals "
+                "must be finite"
+            )
 
 
 def _object_array(values: Any, size: int) -> NDArray[np.object_]:
