@@ -176,9 +176,10 @@ def clip_grad_norm_per_agent(
     # Summed parameter by parameter, not as torch.stack(...).sum(0): that reduction's order
     # depends on S (contiguous for one agent, strided for several), so an agent's norm, and
     # with it its whole run, would change in the last bits with the agents beside it.
+    # (each row's norm reduced in one op, without the squared gradient as a temporary)
     squares = torch.zeros(())
     for grad in grads:
-        squares = squares + grad.pow(2).flatten(1).sum(1)
+        squares = squares + torch.linalg.vector_norm(grad.flatten(1), dim=1).square()
     norms = squares.sqrt()
     scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
     for grad in grads:
