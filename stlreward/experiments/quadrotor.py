@@ -199,6 +199,13 @@ class LearnerConfig:
     position nor the goal (observation values 0–2 and 12–14), only the goal relative to the
     position (needs ``env.extended_observation``), so that where it holds still cannot depend
     on where in the room the goal is; the value network still sees everything"""
+    error_integral_scale: Literal["running", "clip"] = "running"
+    """how ``normalize_observations`` scales ``env.error_integral``'s three values:
+    ``"running"``, by their running statistics like every other feature; ``"clip"``, divided by
+    their clip (``env.error_integral`` · 1 s) into ± 1. The integral is 0 wherever the quadrotor
+    is farther from its goal than its radius, most training steps, so its running std ends near
+    1 mm s and a policy that first dwells near a goal sees those inputs jump to the clip
+    (candidate v9 in docs/results/quadrotor.md)"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
@@ -219,8 +226,9 @@ class LearnerConfig:
                 "vectorized learner only"
             )
 
-    def ppo_settings(self) -> PPOSettings:
-        """The vectorised learner's settings: the same PPO as the SB3 path's."""
+    def ppo_settings(self, fixed_scales: tuple[tuple[int, float], ...] = ()) -> PPOSettings:
+        """The vectorised learner's settings: the same PPO as the SB3 path's (with the
+        observation features that ``fixed_scales`` scales, from the env's layout)."""
         return PPOSettings(
             learning_rate=self.learning_rate,
             learning_rate_end=self.learning_rate_end,
@@ -241,6 +249,7 @@ class LearnerConfig:
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
             policy_ignores=ABSOLUTE_COLUMNS if self.policy_inputs == "relative" else (),
+            fixed_scales=fixed_scales,
         )
 
 
@@ -374,12 +383,29 @@ class QuadrotorConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
+    def fixed_scales(self) -> tuple[tuple[int, float], ...]:
+        """``(index, scale)`` of the observation features scaled by a constant, not by running
+        statistics: the error integral's three (appended last) under
+        ``learner.error_integral_scale = "clip"``."""
+        radius = self.env.error_integral
+        if self.learner.error_integral_scale != "clip" or radius is None:
+            return ()
+        last = self.env.task(self.learner.gamma).obs_dim
+        return tuple((index, float(radius)) for index in range(last - 3, last))
+
     def __post_init__(self) -> None:
         arms.check_runs(self)
         if self.learner.policy_inputs == "relative" and not self.env.extended_observation:
             raise ConfigError(
                 "learner.policy_inputs = 'relative' needs env.extended_observation = true: "
                 "without it the policy would not see the goal at all"
+            )
+        if self.learner.error_integral_scale == "clip" and not (
+            self.env.error_integral is not None and self.learner.normalize_observations
+        ):
+            raise ConfigError(
+                "learner.error_integral_scale = 'clip' needs env.error_integral and "
+                "learner.normalize_observations = true"
             )
         if self.env.curriculum_steps and self.learner.implementation == "sb3":
             raise ConfigError("env.curriculum_steps is implemented by the vectorized learner only")
@@ -490,7 +516,7 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
         env,
         seeds,
         shaper,
-        learner.ppo_settings(),
+        learner.ppo_settings(config.fixed_scales()),
         SIGNALS,
         config.shaping.partial_length,
         normalize=(

@@ -161,6 +161,12 @@ class PPOSettings:
     the value network sees every feature (an asymmetric actor-critic, as in Pinto et al.
     2018, when set). E.g. coordinates a task's dynamics do not depend on, so that the policy
     cannot make its actions depend on them"""
+    fixed_scales: tuple[tuple[int, float], ...] = ()
+    """``(index, scale)`` pairs: observation features that ``normalize_observations`` divides
+    by a fixed scale (mean 0) instead of standardising them by their running statistics. For
+    features of a known range that are 0 on most steps (an integral that only runs near a set
+    point): their running std would be set by those steps, and the rare non-zero values would
+    reach the network at the clip of ± 10"""
     adam_eps: float = 1e-5
     """Adam's ε (SB3 sets 1e-5 for its actor-critic policies)"""
 
@@ -207,6 +213,18 @@ class PPOSettings:
             raise LearnerError(
                 f"PPOSettings: policy_ignores must be distinct indices >= 0, received {ignores}"
             )
+        fixed = [index for index, _ in self.fixed_scales]
+        if (
+            not all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in fixed)
+            or len(set(fixed)) != len(fixed)
+            or not all(scale > 0 for _, scale in self.fixed_scales)
+        ):
+            raise LearnerError(
+                "PPOSettings: fixed_scales must be (index, scale) pairs of distinct indices >= 0 "
+                f"and scales > 0, received {self.fixed_scales}"
+            )
+        if self.fixed_scales and not self.normalize_observations:
+            raise LearnerError("PPOSettings: fixed_scales needs normalize_observations = True")
         if min((*self.pi_arch, *self.vf_arch), default=1) < 1:
             raise LearnerError(
                 f"PPOSettings: layer widths must be positive, received pi_arch {self.pi_arch} "
@@ -417,12 +435,18 @@ class BatchedAdam:
         self.steps = steps
 
 
-def _obs_scale(mean: NDArray[np.float64], var: NDArray[np.float64]) -> tuple[torch.Tensor, ...]:
-    """Running observation statistics as the ``(mean, std)`` tensors that standardise."""
-    return (
-        torch.from_numpy(mean.astype(np.float32)),
-        torch.from_numpy(np.sqrt(var + 1e-8).astype(np.float32)),
-    )
+def _obs_scale(
+    mean: NDArray[np.float64],
+    var: NDArray[np.float64],
+    fixed: Sequence[tuple[int, float]] = (),
+) -> tuple[torch.Tensor, ...]:
+    """Running observation statistics as the ``(mean, std)`` tensors that standardise, with the
+    ``fixed`` features' ``(index, scale)`` in place of theirs (features on the last axis)."""
+    centre = mean.astype(np.float32)
+    std = np.sqrt(var + 1e-8).astype(np.float32)
+    for index, scale in fixed:
+        centre[..., index], std[..., index] = 0.0, scale
+    return torch.from_numpy(centre), torch.from_numpy(std)
 
 
 def _standardized(obs: torch.Tensor, scale: Sequence[torch.Tensor]) -> torch.Tensor:
@@ -518,9 +542,13 @@ class PPOAgent:
             raise LearnerError(f"{path} holds no saved PPOAgent (its format is not {cls.FORMAT})")
         try:
             values = dict(data["settings"])
-            values.setdefault("policy_ignores", ())  # agents saved before the option
+            values.setdefault("policy_ignores", ())  # agents saved before the options
+            values.setdefault("fixed_scales", ())
             for name in ("pi_arch", "vf_arch", "policy_ignores"):
                 values[name] = tuple(values[name])
+            values["fixed_scales"] = tuple(
+                (int(index), float(scale)) for index, scale in values["fixed_scales"]
+            )
             settings = PPOSettings(**values)
             state = data["state"]
             obs_dim = int(state["vf.weights.0"].shape[1])
@@ -722,6 +750,12 @@ class PPOTrainer:
         self.agents, self.obs_dim = agents, int(np.prod(observation_space.shape))
         self.action_dim = int(np.prod(action_space.shape))
         self.low, self.high = action_space.low.ravel(), action_space.high.ravel()
+        outside = [index for index, _ in settings.fixed_scales if index >= self.obs_dim]
+        if outside:
+            raise LearnerError(
+                f"fixed_scales names features {outside}, outside the observation's "
+                f"{self.obs_dim} (indices 0 … {self.obs_dim - 1})"
+            )
 
         # Seeding: each agent's networks, noise and minibatch order from its own seed (four
         # derived seeds: the first two seed its networks, see BatchedActorCritic).
@@ -793,7 +827,9 @@ class PPOTrainer:
         )
         stats = None
         if self.obs_rms is not None:
-            stats = _obs_scale(self.obs_rms.mean[k], self.obs_rms.var[k])
+            stats = _obs_scale(
+                self.obs_rms.mean[k], self.obs_rms.var[k], self.settings.fixed_scales
+            )
         return PPOAgent(self.settings, policy, stats, self.low.copy(), self.high.copy())
 
     # -- acting ------------------------------------------------------------------------------
@@ -956,7 +992,9 @@ class PPOTrainer:
         """What the policy sees of observations ``(S, B, obs_dim)``."""
         if self.obs_rms is None:
             return obs
-        scale = _obs_scale(self.obs_rms.mean[:, None, :], self.obs_rms.var[:, None, :])
+        scale = _obs_scale(
+            self.obs_rms.mean[:, None, :], self.obs_rms.var[:, None, :], self.settings.fixed_scales
+        )
         return _standardized(obs, scale)
 
     def _shaped_rewards(

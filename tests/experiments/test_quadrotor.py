@@ -148,6 +148,7 @@ def test_config_defaults_are_table_ii() -> None:
             {"learner": {"policy_inputs": "relative", "implementation": "sb3"}},
             "needs the vectorized learner",
         ),
+        ({"learner": {"error_integral_scale": "clip"}}, "needs env.error_integral"),
     ],
 )
 def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> None:
@@ -177,6 +178,23 @@ def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
     position, goal = obs[:, list(ignored[:3])], obs[:, list(ignored[3:])]
     np.testing.assert_allclose(obs[:, 16:19], goal - position, atol=1e-6)
     assert LearnerConfig().ppo_settings().policy_ignores == ()
+
+
+def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_values() -> None:
+    data: dict[str, dict[str, object]] = {
+        "env": {"extended_observation": True, "error_integral": 0.1}
+    }
+    assert from_mapping(QuadrotorConfig, data).fixed_scales() == ()  # running statistics
+    data["learner"] = {"error_integral_scale": "clip", "normalize_observations": True}
+    config = from_mapping(QuadrotorConfig, data)
+    fixed = config.fixed_scales()
+    assert fixed == ((23, 0.1), (24, 0.1), (25, 0.1))
+    assert config.learner.ppo_settings(fixed).fixed_scales == fixed
+    # those columns are the integral's (the env appends it last): 0 at a reset, far from goals
+    env = QuadrotorVectorEnv(2, task=config.env.task(config.learner.gamma))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (2, 26)
+    np.testing.assert_array_equal(obs[:, 23:26], 0.0)
 
 
 def test_summary_and_steps_to_solve() -> None:

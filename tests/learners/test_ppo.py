@@ -502,6 +502,18 @@ def test_bad_settings_and_environments_are_refused() -> None:
     for ignores in [(1, 1), (-1,), (True,)]:
         with pytest.raises(LearnerError, match="policy_ignores must be distinct"):
             PPOSettings(policy_ignores=ignores)
+    for fixed in [((1, 1.0), (1, 2.0)), ((-1, 1.0),), ((0, 0.0),)]:
+        with pytest.raises(LearnerError, match="fixed_scales must be"):
+            PPOSettings(normalize_observations=True, fixed_scales=fixed)
+    with pytest.raises(LearnerError, match="fixed_scales needs normalize_observations"):
+        PPOSettings(fixed_scales=((0, 1.0),))
+    with pytest.raises(LearnerError, match=r"fixed_scales names features \[3\]"):
+        PPOTrainer(
+            _pendulums(1),
+            [0],
+            EnvReward(),
+            PPOSettings(normalize_observations=True, fixed_scales=((3, 1.0),)),
+        )
     for ignores in [(3,), (0, 1, 2)]:  # the pendulum has features 0, 1, 2
         with pytest.raises(LearnerError, match="some but not all of the observation's 3"):
             PPOTrainer(_pendulums(1), [0], EnvReward(), PPOSettings(policy_ignores=ignores))
@@ -583,9 +595,11 @@ def test_a_linear_learning_rate_schedule_follows_sb3s_and_reaches_its_end() -> N
         PPOSettings(learning_rate_end=-1.0)
 
 
-@pytest.mark.parametrize("policy_ignores", [(), (1,)])
+@pytest.mark.parametrize(
+    ("policy_ignores", "fixed_scales"), [((), ()), ((1,), ()), ((), ((2, 4.0),))]
+)
 def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
-    tmp_path: Path, policy_ignores: tuple[int, ...]
+    tmp_path: Path, policy_ignores: tuple[int, ...], fixed_scales: tuple[tuple[int, float], ...]
 ) -> None:
     settings = PPOSettings(
         n_envs=2,
@@ -594,6 +608,7 @@ def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
         n_epochs=2,
         normalize_observations=True,
         policy_ignores=policy_ignores,
+        fixed_scales=fixed_scales,
     )
     trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
     trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
@@ -615,3 +630,19 @@ def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
         agent.predict(np.zeros((2, 4)))
     with pytest.raises(LearnerError, match="agent 2 is not one of the 2"):
         trainer.agent(2)
+
+
+def test_fixed_scale_features_are_divided_by_their_scale_and_the_others_standardised() -> None:
+    settings = PPOSettings(
+        n_envs=2, n_steps=8, batch_size=16, normalize_observations=True, fixed_scales=((2, 4.0),)
+    )
+    trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
+    trainer.collect_rollout()
+    assert trainer.obs_rms is not None
+    obs = torch.from_numpy(np.random.default_rng(1).normal(size=(2, 5, 3)).astype(np.float32) * 5)
+    seen = trainer._normalized(obs).numpy()
+    np.testing.assert_allclose(seen[..., 2], np.clip(obs[..., 2].numpy() / 4.0, -10, 10))
+    mean, var = trainer.obs_rms.mean[:, None, :2], trainer.obs_rms.var[:, None, :2]
+    expected = np.clip((obs[..., :2].numpy() - mean) / np.sqrt(var + 1e-8), -10, 10)
+    np.testing.assert_allclose(seen[..., :2], expected, rtol=1e-5, atol=1e-5)
+    assert not np.allclose(trainer.obs_rms.var[:, 2], 16.0)  # the running std is not the scale

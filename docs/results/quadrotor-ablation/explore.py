@@ -58,7 +58,7 @@ def main() -> None:
         env,
         seeds,
         arms.make_shaper(args.arm, config.shaping, DT),
-        learner.ppo_settings(),
+        learner.ppo_settings(config.fixed_scales()),
         q.SIGNALS,
         config.shaping.partial_length,
         normalize=(
