@@ -32,7 +32,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import ShapingError, SignalShapeError, UsageError
 from stlreward.shaping._history import Batch, History
-from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, check_finite, joined
+from stlreward.shaping.recorder import (
+    Delivery,
+    PartialSignalRecorder,
+    batch_steps,
+    check_finite,
+    joined,
+    step_payloads,
+)
 
 __all__ = ["RecorderGroup"]
 
@@ -112,10 +119,7 @@ class RecorderGroup:
                 "RecorderGroup reads observations only: infos cannot be split between its "
                 "recorders (map signals to observation indices)"
             )
-        first: Any = (
-            next(iter(next_obs.values()), None) if isinstance(next_obs, Mapping) else next_obs
-        )
-        shape = (int(np.shape(first)[0]) if np.ndim(first) else 0, self.num_envs)
+        shape = (batch_steps(next_obs), self.num_envs)
         signals = self.signal_map(next_obs, None, self._names)
         for name, value in signals.items():
             if value.shape[:2] != shape:
@@ -135,10 +139,7 @@ class RecorderGroup:
             rewards[:, block] = recorder.observed(
                 mine, stepped[:, block], ends[:, block], cuts[:, block], given
             )
-        ids = self._steps + np.arange(shape[0])[:, None] if payloads is None else payloads
-        ids = np.asarray(ids)
-        if ids.shape != shape:  # one payload per step, for every sub-environment
-            ids = np.broadcast_to(ids.reshape(shape[0], -1), shape)
+        ids = step_payloads(payloads, self._steps, shape)
         batch = self._history.extend(signals, ids, stepped, ends, cuts, rewards)
         self._steps += shape[0]
         return self._delivered(batch)

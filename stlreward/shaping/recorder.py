@@ -60,8 +60,10 @@ __all__ = [
     "PartialSignalRecorder",
     "ShapedStep",
     "Shaper",
+    "batch_steps",
     "check_finite",
     "joined",
+    "step_payloads",
 ]
 
 
@@ -310,18 +312,13 @@ class PartialSignalRecorder:
         Raises:
             SignalShapeError, ShapingError: as for :meth:`add`, with ``(K, num_envs)`` shapes.
         """
-        first: Any = (
-            next(iter(next_obs.values()), None) if isinstance(next_obs, Mapping) else next_obs
-        )
-        steps = int(np.shape(first)[0]) if np.ndim(first) else 0
-        shape = (steps, self.num_envs)
-        ids = self._steps + np.arange(steps)[:, None] if payloads is None else np.asarray(payloads)
+        shape = (batch_steps(next_obs), self.num_envs)
         return self._extend(
             self._signals(next_obs, infos, shape),
             self._per_step(terminated, "terminated", bool, shape),
             self._per_step(truncated, "truncated", bool, shape),
             env_rewards,
-            ids,
+            step_payloads(payloads, self._steps, shape),
             None,
         )
 
@@ -359,8 +356,6 @@ class PartialSignalRecorder:
         stepped = np.ones(shape, dtype=bool) if active is None else active
         check_finite(signals, stepped, self._steps)
         rewards = self.observed(signals, stepped, terminated, truncated, env_rewards)
-        if payloads.shape != shape:  # one payload per step, for every sub-environment
-            payloads = np.broadcast_to(payloads.reshape(shape[0], -1), shape)
         batch = self._history.extend(signals, payloads, stepped, terminated, truncated, rewards)
         self._steps += stepped.sum(axis=0)
         return self.delivered(batch)
@@ -499,6 +494,26 @@ class PartialSignalRecorder:
             f"{name} needs one entry per sub-environment (num_envs={self.num_envs}) and step, "
             f"shape {shape}; received shape {np.shape(value)}"
         )
+
+
+def batch_steps(next_obs: ArrayLike | Mapping[str, ArrayLike]) -> int:
+    """K, the steps of a batch of observations ``(K, num_envs, ...)`` (or a dict of them)."""
+    first: Any = next(iter(next_obs.values()), None) if isinstance(next_obs, Mapping) else next_obs
+    return int(np.shape(first)[0]) if np.ndim(first) else 0
+
+
+def step_payloads(
+    payloads: ArrayLike | None, steps: NDArray[np.int64], shape: tuple[int, int]
+) -> NDArray[Any]:
+    """The payloads of a batch of ``shape`` (K, n): ``payloads`` as given, ``(K, n)``, or
+    ``(K,)`` for one payload per step, for every sub-environment; by default each
+    sub-environment's step index, counted on from ``steps``."""
+    if payloads is None:
+        return steps + np.arange(shape[0])[:, None]
+    ids = np.asarray(payloads)
+    if ids.shape != shape:
+        ids = np.broadcast_to(ids.reshape(shape[0], -1), shape)
+    return ids
 
 
 def check_finite(
