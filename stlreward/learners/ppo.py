@@ -208,17 +208,12 @@ class PPOSettings:
         if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
             raise LearnerError(f"PPOSettings: sde_sample_freq must be >= 0, received {freq}")
         ignores = self.policy_ignores
-        indices = all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in ignores)
-        if not indices or len(set(ignores)) != len(ignores):
+        if not _distinct_indices(ignores):
             raise LearnerError(
                 f"PPOSettings: policy_ignores must be distinct indices >= 0, received {ignores}"
             )
         fixed = [index for index, _ in self.fixed_scales]
-        if (
-            not all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in fixed)
-            or len(set(fixed)) != len(fixed)
-            or not all(scale > 0 for _, scale in self.fixed_scales)
-        ):
+        if not _distinct_indices(fixed) or not all(scale > 0 for _, scale in self.fixed_scales):
             raise LearnerError(
                 "PPOSettings: fixed_scales must be (index, scale) pairs of distinct indices >= 0 "
                 f"and scales > 0, received {self.fixed_scales}"
@@ -433,6 +428,12 @@ class BatchedAdam:
             ):
                 tensor.copy_(torch.where(active.view(shape), tensor, old))
         self.steps = steps
+
+
+def _distinct_indices(values: Sequence[int]) -> bool:
+    """Whether ``values`` are distinct integer indices >= 0 (booleans are not indices)."""
+    valid = all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in values)
+    return valid and len(set(values)) == len(values)
 
 
 def _obs_scale(
