@@ -383,6 +383,11 @@ class QuadrotorConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
+    def ppo_settings(self) -> PPOSettings:
+        """The vectorised learner's settings for this env: ``learner.ppo_settings`` with the
+        observation features that :meth:`fixed_scales` names."""
+        return self.learner.ppo_settings(self.fixed_scales())
+
     def fixed_scales(self) -> tuple[tuple[int, float], ...]:
         """``(index, scale)`` of the observation features scaled by a constant, not by running
         statistics: the error integral's three (appended last) under
@@ -516,7 +521,7 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
         env,
         seeds,
         shaper,
-        learner.ppo_settings(config.fixed_scales()),
+        config.ppo_settings(),
         SIGNALS,
         config.shaping.partial_length,
         normalize=(

@@ -190,6 +190,7 @@ def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_va
     fixed = config.fixed_scales()
     assert fixed == ((23, 0.1), (24, 0.1), (25, 0.1))
     assert config.learner.ppo_settings(fixed).fixed_scales == fixed
+    assert config.ppo_settings().fixed_scales == fixed  # what training uses
     # those columns are the integral's (the env appends it last): 0 at a reset, far from goals
     env = QuadrotorVectorEnv(2, task=config.env.task(config.learner.gamma))
     obs, _ = env.reset(seed=0)

@@ -58,7 +58,7 @@ def main() -> None:
         env,
         seeds,
         arms.make_shaper(args.arm, config.shaping, DT),
-        learner.ppo_settings(config.fixed_scales()),
+        config.ppo_settings(),
         q.SIGNALS,
         config.shaping.partial_length,
         normalize=(
