@@ -25,8 +25,9 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 import torch
@@ -34,7 +35,13 @@ from numpy.typing import NDArray
 
 from stlreward.errors import STLError
 
-__all__ = ["AgentStreams", "BatchedMLP", "LearnerError", "clip_grad_norm_per_agent"]
+__all__ = [
+    "AgentStreams",
+    "BatchedMLP",
+    "LearnerError",
+    "clip_grad_norm_per_agent",
+    "denormals_flushed",
+]
 
 
 class LearnerError(STLError, ValueError):
@@ -134,6 +141,30 @@ class BatchedMLP(torch.nn.Module):
         weight, bias = self._layers[-1]
         return _affine(latent, weight, bias)
 
+    def forward_numpy(self, inputs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """:meth:`forward` without gradient, computed in NumPy on views of the parameters.
+
+        For the small calls of acting (one observation per agent per step), where NumPy's
+        stacked ``matmul`` costs far less per call than torch's operator dispatch (40 agents,
+        4-64-64-2: about 110 against 250-350 µs). Each agent's product is its own, so an
+        agent's actions still do not depend on the others beside it. An activation other than
+        ReLU or tanh runs :meth:`forward` instead.
+        """
+        activate = _NUMPY_IN_PLACE.get(self.activation)
+        if activate is None:
+            with torch.no_grad():
+                result: NDArray[np.float32] = self(torch.as_tensor(inputs)).numpy()
+            return result
+        x = np.asarray(inputs, dtype=np.float32)
+        last = len(self._layers) - 1
+        for layer, (weight, bias) in enumerate(self._layers):
+            # views, not copies: the optimizer and copy_agents_ update the parameters in place
+            x = np.matmul(x, weight.detach().numpy())
+            x += bias.detach().numpy()
+            if layer < last:
+                activate(x)
+        return x
+
     def copy_agents_(self, source: BatchedMLP, agents: torch.Tensor | slice | None = None) -> None:
         """Copy the parameters of ``agents`` (default: all) from ``source`` (e.g. a target net)."""
         index = slice(None) if agents is None else agents
@@ -150,6 +181,36 @@ class BatchedMLP(torch.nn.Module):
 
 
 _IN_PLACE: dict[Activation, Activation] = {torch.relu: torch.relu_, torch.tanh: torch.tanh_}
+_NUMPY_IN_PLACE: dict[Activation, Callable[[NDArray[np.float32]], object]] = {
+    torch.relu: lambda x: np.maximum(x, 0, out=x),
+    torch.tanh: lambda x: np.tanh(x, out=x),
+}
+
+
+@contextlib.contextmanager
+def denormals_flushed() -> Iterator[None]:
+    """Run the block with subnormal floats flushed to zero (``torch.set_flush_denormal``),
+    then restore the previous mode.
+
+    Adam's second moments of rarely-moving weights and the squares of tiny gradients fall
+    below float32's smallest normal number (about 1.2e-38), and arithmetic on subnormals is
+    many times slower on x86 CPUs: in the cart-pole study (40 agents), the fused Adam step took
+    6.7 s of CPU with them and 1.2 s without over 10k env steps. Values that small change no
+    update (Adam divides by ``sqrt(v) + 1e-8``); TensorFlow flushes them by default on CPUs.
+    The mode is per thread and covers NumPy's arithmetic in the block too.
+    """
+    was = _flushing_denormals()
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(was)
+
+
+def _flushing_denormals() -> bool:
+    """Whether subnormals are flushed now (torch has a setter, no getter): a subnormal
+    halved is zero only when they are."""
+    return bool((torch.tensor([1e-39], dtype=torch.float32) * 0.5).item() == 0.0)
 
 
 def _affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:

@@ -50,6 +50,7 @@ from stlreward.learners.batched import (
     BatchedMLP,
     LearnerError,
     clip_grad_norm_per_agent,
+    denormals_flushed,
 )
 from stlreward.shaping import PartialSignalRecorder, RecorderGroup, RewardStatistics
 from stlreward.shaping.normalize import RewardNormalizer
@@ -246,11 +247,10 @@ class VectorDoubleDQN:
         slope = (s.exploration_final_eps - s.exploration_initial_eps) / s.exploration_fraction
         return s.exploration_initial_eps + elapsed * slope
 
-    @torch.no_grad()
     def greedy(self, obs: ArrayLike) -> NDArray[np.int64]:
         """Every agent's greedy action for its own observations ``(S, B, obs_dim)``: ``(S, B)``."""
-        q = self.q_net(torch.as_tensor(np.asarray(obs, dtype=np.float32)))
-        actions: NDArray[np.int64] = q.argmax(dim=-1).numpy()
+        q = self.q_net.forward_numpy(np.asarray(obs, dtype=np.float32))
+        actions: NDArray[np.int64] = q.argmax(axis=-1)
         return actions
 
     def learn(
@@ -267,6 +267,15 @@ class VectorDoubleDQN:
                 (EnvReward, the vanilla arm).
             on_step: called after every env step (logging, evaluation, progress).
         """
+        with denormals_flushed():
+            self._learn(total_timesteps, env_reward, on_step)
+
+    def _learn(
+        self,
+        total_timesteps: int,
+        env_reward: Callable[[AgentStep], ArrayLike] | None,
+        on_step: Callable[[VectorDoubleDQN, AgentStep], None] | None,
+    ) -> None:
         s = self.settings
         while self.num_timesteps < total_timesteps:
             actions = self._act(self.exploration_rate(self.num_timesteps, total_timesteps))

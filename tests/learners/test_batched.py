@@ -11,6 +11,7 @@ from stlreward.learners.batched import (
     BatchedMLP,
     LearnerError,
     clip_grad_norm_per_agent,
+    denormals_flushed,
 )
 
 
@@ -46,6 +47,40 @@ def test_forward_equals_each_agents_own_network() -> None:
             if k < len(linears) - 1:
                 x = torch.relu(x)
         torch.testing.assert_close(out[agent], x)
+
+
+@pytest.mark.parametrize(
+    "activation", [torch.relu, torch.tanh, torch.nn.functional.silu], ids=["relu", "tanh", "other"]
+)
+def test_numpy_forward_equals_forward_and_follows_in_place_updates(activation) -> None:
+    nets = BatchedMLP([4, 16, 16, 3], seeds=[0, 1, 2], activation=activation)
+    inputs = np.random.default_rng(0).normal(size=(3, 5, 4)).astype(np.float32)
+
+    def check() -> None:
+        with torch.no_grad():
+            expected = nets(torch.from_numpy(inputs)).numpy()
+        np.testing.assert_allclose(nets.forward_numpy(inputs), expected, rtol=1e-5, atol=1e-6)
+
+    check()
+    optimizer = torch.optim.Adam(nets.parameters(), lr=0.1)
+    nets(torch.from_numpy(inputs)).square().sum().backward()
+    optimizer.step()  # in place: the NumPy views must see the new weights
+    check()
+    nets.copy_agents_(BatchedMLP([4, 16, 16, 3], seeds=[7, 8, 9], activation=activation))
+    check()
+
+
+def test_denormals_are_flushed_in_the_block_and_the_mode_restored_after() -> None:
+    subnormal = torch.tensor([1e-39], dtype=torch.float32)
+    for before in (False, True):
+        torch.set_flush_denormal(before)
+        try:
+            with denormals_flushed():
+                assert (subnormal * 0.5).item() == 0.0
+                assert np.float32(1e-39) * np.float32(0.5) == 0.0  # NumPy's arithmetic too
+            assert ((subnormal * 0.5).item() == 0.0) == before
+        finally:
+            torch.set_flush_denormal(False)
 
 
 def test_orthogonal_init_has_the_gain_and_zero_bias() -> None:
