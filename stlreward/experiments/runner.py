@@ -178,9 +178,11 @@ def group_runs(
     Args:
         function: the run function (or its ``"module:name"``).
         todo: the runs to do.
-        parallel: how many batches can run at once. Where a function batches across arms
-            and there are fewer batches than this, a batch's arms are dealt round-robin into
-            up to ``parallel`` batches (a whole arm each), so that no worker idles.
+        parallel: how many batches can run at once. Where there are fewer batches than this,
+            a function that batches across arms has each batch's arms dealt round-robin into
+            up to ``parallel`` batches (a whole arm each), and then any batch function has
+            its batches' seeds dealt so (a whole seed each), so that no worker idles: an
+            agent's run does not depend on the agents that share its batch.
     """
     resolved = _resolve(function)
     together = getattr(resolved, "together", None)
@@ -193,15 +195,25 @@ def group_runs(
         key = json.dumps(fields, sort_keys=True)
         groups.setdefault(key if together(spec) else spec.run_id, []).append(spec)
     batches = list(groups.values())
-    if not across or len(batches) >= parallel:
+    if across:
+        batches = _deal(batches, lambda spec: spec.arm, parallel)
+    return _deal(batches, lambda spec: spec.seed, parallel)
+
+
+def _deal(
+    batches: list[list[RunSpec]], key: Callable[[RunSpec], object], parallel: int
+) -> list[list[RunSpec]]:
+    """Where there are fewer than ``parallel`` batches, each split into up to ``parallel //
+    len(batches)`` batches, its values of ``key`` dealt round-robin (a whole value each)."""
+    if len(batches) >= parallel:
         return batches
     dealt = []
     for batch in batches:
-        arms = list(dict.fromkeys(spec.arm for spec in batch))
-        parts = min(len(arms), max(1, parallel // len(batches)))
+        values = list(dict.fromkeys(key(spec) for spec in batch))
+        parts = min(len(values), max(1, parallel // len(batches)))
         for part in range(parts):
-            chosen = set(arms[part::parts])
-            dealt.append([spec for spec in batch if spec.arm in chosen])
+            chosen = set(values[part::parts])
+            dealt.append([spec for spec in batch if key(spec) in chosen])
     return dealt
 
 

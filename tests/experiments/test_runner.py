@@ -170,7 +170,7 @@ def _ids(batches: list[list[RunSpec]]) -> list[list[str]]:
     return [[spec.run_id for spec in batch] for batch in batches]
 
 
-def test_batches_group_seeds_and_with_across_arms_deal_arms_to_idle_workers() -> None:
+def test_batches_group_seeds_and_deal_arms_then_seeds_to_idle_workers() -> None:
     todo = [
         RunSpec("t", arm, seed, {"p": p})
         for p in (1, 2)
@@ -190,6 +190,15 @@ def test_batches_group_seeds_and_with_across_arms_deal_arms_to_idle_workers() ->
         ["c__seed1"],
     ]
 
+    # fewer batches than workers: seeds dealt round-robin, each seed's runs kept together
+    many_seeds = [RunSpec("t", arm, seed, {}) for arm in ("a", "b") for seed in range(5)]
+    assert _ids(group_runs(by_seed, many_seeds[:5], parallel=2)) == [
+        ["a__seed0", "a__seed2", "a__seed4"],
+        ["a__seed1", "a__seed3"],
+    ]
+    assert [len(b) for b in group_runs(by_seed, many_seeds, parallel=3)] == [5, 5]  # 2 arms
+    assert [len(b) for b in group_runs(by_seed, many_seeds, parallel=4)] == [3, 2, 3, 2]
+
     @in_batches(lambda spec: True, across_arms=True)
     def across(specs, contexts):
         raise AssertionError("not run")
@@ -202,7 +211,8 @@ def test_batches_group_seeds_and_with_across_arms_deal_arms_to_idle_workers() ->
         ["b__seed0", "b__seed1"],
     ]
     assert [len(b) for b in group_runs(across, todo, parallel=2)] == [6, 6]  # two configs
-    assert len(group_runs(across, todo, parallel=99)) == 6  # an arm per batch at most
+    assert len(group_runs(across, todo, parallel=6)) == 6  # an arm per batch
+    assert len(group_runs(across, todo, parallel=99)) == 12  # then a seed per batch at most
     assert sorted(s.run_id for b in group_runs(across, todo, 4) for s in b) == sorted(
         s.run_id for s in todo
     )
