@@ -432,10 +432,15 @@ LEARNING_DESIGN: dict[str, Any] = {
         # (goal - position) / 0.1 m clipped to +-1: the last 10 cm of the approach over the
         # policy's whole input range, for the position gain that holding within 5 cm needs
         "near_goal_error": 0.1,
+        # the integral of (goal - position) within 0.1 m of the goal, clipped to +-0.1 m s: a
+        # PID's integral term, so the policy can tell a steady offset from a passing one
+        "error_integral": 0.1,
     },
     "learner": {
         "gamma": 0.995,
         "learning_rate": 1e-3,
+        # linearly to 0 over the run, so the last updates do not move a policy off its goals
+        "learning_rate_end": 0.0,
         "ent_coef": 0.0,
         "n_envs": 128,
         "n_steps": 128,
@@ -454,6 +459,10 @@ LEARNING_DESIGN: dict[str, Any] = {
         # the policy does not read the absolute position and goal, only their difference, so
         # where it comes to rest cannot depend on where the goal is (the critic reads all)
         "policy_inputs": "relative",
+        # the integral divided by its clip into +-1: standardised by its running std (about
+        # 1 mm s, as it is 0 on most steps) it hit the +-10 clip the moment a policy dwelt
+        # near its goal, and no policy learnt to hold (candidate v9)
+        "error_integral_scale": "clip",
     },
     # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
     "shaping": {

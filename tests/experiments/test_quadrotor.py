@@ -157,8 +157,8 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
 
 
 def test_the_design_config_file_is_the_learning_design() -> None:
-    """``quadrotor_v7.toml`` writes out LEARNING_DESIGN, the design of the results page."""
-    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v7.toml")
+    """``quadrotor_v10.toml`` writes out LEARNING_DESIGN, the design of the results page."""
+    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v10.toml")
     design = quadrotor.learning_design()
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)
@@ -433,20 +433,21 @@ def test_reference_controller_flies_the_evaluation_episodes() -> None:
 def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_policy(
     tmp_path: Path,
 ) -> None:
-    """3M env steps of one vanilla seed on the design (about 15 minutes on one core): on the 20
-    held-out episodes the policy stays in the air and inside the region longer, ends at less
-    than a tenth of the untrained policy's distance from its goal (the untrained policy's mean
-    action is about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away),
-    and reaches some goals. In the 10-seed run of the design (v7) 9 of 10 seeds did at 3M:
-    0.016 to 0.22 m, success 15 to 100 %; seed 1 had not flown in (0.84 m, success 5 %;
-    docs/results/quadrotor.md)."""
+    """4M env steps of two vanilla seeds in one batch on the design, its learning rate annealed
+    over the 4M (about 10 minutes on one core): on the 20 held-out episodes each policy stays
+    in the air and inside the region longer than the untrained one, the two end on average at
+    less than a tenth of the untrained policy's distance from its goal (its mean action is
+    about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away), and one
+    reaches some goals. Two seeds, because one seed in ten arrives late on every annealed
+    design (docs/results/quadrotor.md): at 4M of the 10-seed runs, annealed over 6M (v10)
+    and 8M (v11), seeds 0 and 1 ended 0.09 and 0.08 m, and 0.14 and 0.08 m, from their goals."""
     design = quadrotor.learning_design()
     config = dataclasses.replace(
         design,
         arms=("vanilla",),
-        seeds=1,
+        seeds=2,
         workers=1,
-        steps=3_000_000,
+        steps=4_000_000,
         evaluation=EvaluationConfig(episodes=20, every=0),
     )
 
@@ -456,10 +457,15 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
 
     untrained = quadrotor.evaluate(Hover(), design.evaluation, design.env, design.learner.gamma)
     quadrotor.CASE_STUDY.run_experiment(config, tmp_path, quiet=True)
-    result = json.loads((tmp_path / "vanilla__seed0" / "result.json").read_text())["result"]
-    assert result["flight_time"] > 1.5 * untrained["flight_time"].mean()
-    assert result["final_distance"] < 0.1 * untrained["final_distance"].mean()
-    assert result["success"] > 0
+    results = [
+        json.loads((tmp_path / f"vanilla__seed{seed}" / "result.json").read_text())["result"]
+        for seed in (0, 1)
+    ]
+    for result in results:
+        assert result["flight_time"] > 1.5 * untrained["flight_time"].mean()
+    distance = np.mean([result["final_distance"] for result in results])
+    assert distance < 0.1 * untrained["final_distance"].mean()
+    assert max(result["success"] for result in results) > 0
 
 
 def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_results(
