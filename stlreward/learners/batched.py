@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import STLError
 
@@ -141,7 +141,7 @@ class BatchedMLP(torch.nn.Module):
         weight, bias = self._layers[-1]
         return _affine(latent, weight, bias)
 
-    def forward_numpy(self, inputs: NDArray[np.float32]) -> NDArray[np.float32]:
+    def forward_numpy(self, inputs: ArrayLike) -> NDArray[np.float32]:
         """:meth:`forward` without gradient, computed in NumPy on views of the parameters.
 
         For the small calls of acting (one observation per agent per step), where NumPy's
@@ -150,12 +150,12 @@ class BatchedMLP(torch.nn.Module):
         agent's actions still do not depend on the others beside it. An activation other than
         ReLU or tanh runs :meth:`forward` instead.
         """
+        x = np.asarray(inputs, dtype=np.float32)
         activate = _NUMPY_IN_PLACE.get(self.activation)
         if activate is None:
             with torch.no_grad():
-                result: NDArray[np.float32] = self(torch.as_tensor(inputs)).numpy()
+                result: NDArray[np.float32] = self(torch.from_numpy(x)).numpy()
             return result
-        x = np.asarray(inputs, dtype=np.float32)
         last = len(self._layers) - 1
         for layer, (weight, bias) in enumerate(self._layers):
             # views, not copies: the optimizer and copy_agents_ update the parameters in place

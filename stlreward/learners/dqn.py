@@ -249,10 +249,11 @@ class VectorDoubleDQN:
 
     def greedy(self, obs: ArrayLike) -> NDArray[np.int64]:
         """Every agent's greedy action for its own observations ``(S, B, obs_dim)``: ``(S, B)``."""
-        q = self.q_net.forward_numpy(np.asarray(obs, dtype=np.float32))
+        q = self.q_net.forward_numpy(obs)
         actions: NDArray[np.int64] = q.argmax(axis=-1)
         return actions
 
+    @denormals_flushed()
     def learn(
         self,
         total_timesteps: int,
@@ -260,22 +261,15 @@ class VectorDoubleDQN:
         env_reward: Callable[[AgentStep], ArrayLike] | None = None,
         on_step: Callable[[VectorDoubleDQN, AgentStep], None] | None = None,
     ) -> None:
-        """Train every agent for ``total_timesteps`` env steps (each).
+        """Train every agent for ``total_timesteps`` env steps (each), with subnormal floats
+        flushed to zero (:func:`~stlreward.learners.batched.denormals_flushed`: they slowed
+        Adam's step several-fold).
 
         Args:
             env_reward: the environment's reward of a step, ``(S,)``, for shapers that read it
                 (EnvReward, the vanilla arm).
             on_step: called after every env step (logging, evaluation, progress).
         """
-        with denormals_flushed():
-            self._learn(total_timesteps, env_reward, on_step)
-
-    def _learn(
-        self,
-        total_timesteps: int,
-        env_reward: Callable[[AgentStep], ArrayLike] | None,
-        on_step: Callable[[VectorDoubleDQN, AgentStep], None] | None,
-    ) -> None:
         s = self.settings
         while self.num_timesteps < total_timesteps:
             actions = self._act(self.exploration_rate(self.num_timesteps, total_timesteps))
