@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
@@ -93,7 +93,7 @@ from stlreward.experiments.runner import (
 )
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
-from stlreward.learners.ppo import PPOSettings, PPOTrainer
+from stlreward.learners.ppo import PPOAgent, PPOSettings, PPOTrainer
 from stlreward.semantics import robustness
 from stlreward.shaping.normalize import ReturnStdRewards
 
@@ -363,6 +363,27 @@ class EvaluationConfig(EvaluationSchedule):
     """episodes of the final evaluation whose paths are kept for the 3-D figure"""
     solved_success: float = 0.9
     """an evaluation with at least this success rate counts as solving"""
+    select_over: float = 0.0
+    """0: a run's result is its last policy's. A share s in (0, 1): over the last s of the
+    run's steps, each evaluation also flies the validation episodes, and the run's result
+    (its metrics and ``policy.pt``) is the policy that did best on them (hold, then success,
+    then final distance; a later policy wins a tie), flown on the held-out episodes. Model
+    selection on episodes the result never sees; the last policy's held-out metrics stay in
+    ``result.json`` as ``last_*``, and the learning curves are the policies as trained"""
+    validation_episodes: int = 40
+    """episodes per validation (``select_over``)"""
+    validation_seed: int = 2_000_000
+    """first validation episode's seed: apart from the training seeds and the held-out ones"""
+
+    def validation(self) -> EvaluationConfig:
+        """The validation episodes, as an evaluation of their own."""
+        return replace(
+            self, episodes=self.validation_episodes, seed=self.validation_seed, trajectories=0
+        )
+
+    def selects_at(self, step: int, steps: int) -> bool:
+        """Whether the evaluation at env step ``step`` of a run of ``steps`` also validates."""
+        return self.select_over > 0 and step >= (1.0 - self.select_over) * steps
 
 
 @dataclass(frozen=True)
@@ -419,6 +440,40 @@ class QuadrotorConfig:
             raise ConfigError(
                 f"evaluation.trajectories must be in 0 … episodes ({evaluation.episodes}), "
                 f"received {evaluation.trajectories}"
+            )
+        self._check_selection()
+
+    def _check_selection(self) -> None:
+        evaluation = self.evaluation
+        if not 0 <= evaluation.select_over < 1:
+            raise ConfigError(
+                f"evaluation.select_over must be in [0, 1), received {evaluation.select_over}"
+            )
+        if evaluation.select_over == 0:
+            return
+        if self.learner.implementation == "sb3":
+            raise ConfigError(
+                "evaluation.select_over is implemented by the vectorized learner only"
+            )
+        if evaluation.every <= 0:
+            raise ConfigError(
+                "evaluation.select_over needs evaluation.every > 0: without evaluations during "
+                "training there is only the last policy to select"
+            )
+        if evaluation.validation_episodes < 1:
+            raise ConfigError(
+                "evaluation.validation_episodes must be >= 1, received "
+                f"{evaluation.validation_episodes}"
+            )
+        held_out = range(evaluation.seed, evaluation.seed + evaluation.episodes)
+        validation = range(
+            evaluation.validation_seed, evaluation.validation_seed + evaluation.validation_episodes
+        )
+        if validation.start < held_out.stop and held_out.start < validation.stop:
+            raise ConfigError(
+                f"the validation episodes (seeds {validation.start} … {validation.stop - 1}) "
+                f"overlap the held-out ones ({held_out.start} … {held_out.stop - 1}): a policy "
+                "chosen on them would be scored on the episodes it was chosen by"
             )
 
 
@@ -502,9 +557,28 @@ def train(specs: Sequence[RunSpec], contexts: Sequence[RunContext]) -> list[dict
     return train_vectorized(specs, contexts)
 
 
+SELECTION_METRICS = ("success", "hold", "final_distance")
+"""The last policy's held-out metrics a run with ``evaluation.select_over`` also reports
+(``last_success`` …), beside those of the policy the validation chose."""
+
 CHECKPOINT_EVERY_S = 300.0
 """How often a vectorised batch saves its state (:class:`~stlreward.experiments.runner.
 BatchCheckpoint`), so that an interrupted run loses at most this much training."""
+
+
+@dataclass
+class _Kept:
+    """A run's best policy on the validation episodes so far (``evaluation.select_over``)."""
+
+    step: int
+    score: tuple[float, float, float]
+    agent: PPOAgent
+
+
+def _validation_score(means: dict[str, float]) -> tuple[float, float, float]:
+    """Hold, then success, then nearness (higher is better; an undefined mean scores worst)."""
+    values = (means["hold"], means["success"], -means["final_distance"])
+    return tuple(-math.inf if math.isnan(v) else v for v in values)  # type: ignore[return-value]
 
 
 @dataclass
@@ -519,6 +593,8 @@ class _Training:
     next_eval: int
     eval_seconds: float = 0.0
     seconds: float = 0.0  # wall time before this start (earlier attempts, up to the checkpoint)
+    validation_rows: list[list[dict[str, float]]] = field(default_factory=list)  # per run
+    kept: list[_Kept | None] = field(default_factory=list)  # per run, with select_over
 
 
 def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Training:
@@ -547,6 +623,8 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
         rollout_rows=[[] for _ in specs],
         spec_rows=[[] for _ in specs],
         next_eval=config.evaluation.every,
+        validation_rows=[[] for _ in specs],
+        kept=[None for _ in specs],
     )
 
 
@@ -592,11 +670,17 @@ def train_vectorized(
                 boards[k].add_scalar(f"eval/{key}", value, step)
         return episodes, metrics
 
+    def validate_all(step: int) -> None:
+        started = time.perf_counter()
+        _validate(run, contexts, config, step)
+        run.eval_seconds += time.perf_counter() - started
+
     def on_step(step: int, trainer: PPOTrainer) -> None:
         if evaluation.every and step >= run.next_eval:
             run.next_eval = (step // evaluation.every + 1) * evaluation.every
             if step < config.steps:
                 evaluate_all(step)
+                validate_all(step)
                 for k, context in enumerate(contexts):
                     write_rows(context.dir / "eval.csv", rows[k])  # readable while running
 
@@ -635,11 +719,13 @@ def train_vectorized(
     training_seconds = run.seconds + time.perf_counter() - start - run.eval_seconds
 
     episodes, finals = evaluate_all(trainer.num_timesteps)
+    validate_all(trainer.num_timesteps)
     results = []
     for k, context in enumerate(contexts):
         write_rows(context.dir / "eval.csv", rows[k])
+        agent, extra = _chosen(run, k, context.dir, config, episodes, finals)
         _save_trajectories(context.dir / "trajectories.npz", episodes[k], evaluation.trajectories)
-        trainer.agent(k).save(context.dir / "policy.pt")
+        agent.save(context.dir / "policy.pt")
         results.append(
             _result(
                 rows[k],
@@ -648,11 +734,57 @@ def train_vectorized(
                 {
                     "train_steps_per_s": trainer.num_timesteps / training_seconds,
                     "reward_per_step": float(np.mean([row["reward"] for row in rollout_rows[k]])),
+                    **extra,
                 },
             )
         )
     checkpoint.remove()
     return results
+
+
+def _validate(
+    run: _Training, contexts: Sequence[RunContext], config: QuadrotorConfig, step: int
+) -> None:
+    """With ``evaluation.select_over``: fly the validation episodes at ``step`` and keep each
+    run's policy if it is that run's best so far (``validation.csv`` logs every score)."""
+    evaluation = config.evaluation
+    if not evaluation.selects_at(step, config.steps):
+        return
+    episodes = _agents_rollout(run.trainer, evaluation.validation(), config)
+    for k, context in enumerate(contexts):
+        means = summary(episode_metrics(episodes[k]))
+        score, kept = _validation_score(means), run.kept[k]
+        better = kept is None or score >= kept.score  # a tie goes to the later policy
+        if better:
+            run.kept[k] = _Kept(step, score, run.trainer.agent(k))
+        run.validation_rows[k].append({"step": float(step), **means, "kept": float(better)})
+        write_rows(context.dir / "validation.csv", run.validation_rows[k])
+
+
+def _chosen(
+    run: _Training,
+    k: int,
+    folder: Path,
+    config: QuadrotorConfig,
+    episodes: list[Episodes],
+    finals: list[dict[str, NDArray[np.float64]]],
+) -> tuple[PPOAgent, dict[str, float]]:
+    """Run k's result policy and what its result adds: the last policy, or with
+    ``evaluation.select_over`` the validation's choice, flown on the held-out episodes in
+    place of ``episodes[k]`` and ``finals[k]`` (the last one saved as ``last_policy.pt``)."""
+    last, kept = run.trainer.agent(k), run.kept[k]
+    if kept is None:
+        return last, {}
+    extra = {
+        "selected_step": float(kept.step),
+        **{f"last_{key}": float(np.mean(finals[k][key])) for key in SELECTION_METRICS},
+    }
+    if kept.step == run.trainer.num_timesteps:
+        return last, extra
+    last.save(folder / "last_policy.pt")
+    episodes[k] = rollout(kept.agent, config.evaluation, config.env, config.learner.gamma)
+    finals[k] = episode_metrics(episodes[k])
+    return kept.agent, extra
 
 
 class _BatchPolicy:
@@ -974,6 +1106,14 @@ METRICS = (
     Metric("steps_to_hold_90", "steps to 90 % hold", "{:.0f}"),
     Metric("train_steps_per_s", "training env steps/s", "{:.0f}"),
 )
+LAST_POLICY_METRICS = (
+    Metric("selected_step", "env step of the chosen policy", "{:.0f}"),
+    Metric("last_success", "last policy: success, %", scale=100.0),
+    Metric("last_hold", "last policy: hold, %", scale=100.0),
+    Metric("last_final_distance", "last policy: final distance, m", "{:.3f}"),
+)
+"""With ``evaluation.select_over``: which policy the validation chose, and the last one's
+held-out metrics."""
 PANELS = (
     ("success", "evaluation success rate (fixed goals)"),
     ("hold", "evaluation hold rate (5 cm over the last 1 s)"),
@@ -1020,6 +1160,17 @@ def write_quadrotor_report(root: Path, config: QuadrotorConfig, command: str = "
         episodes=config.evaluation.trajectories,
     )
     evaluation = config.evaluation
+    selection = ""
+    if evaluation.select_over > 0:
+        selection = (
+            "\n\nEach run's result is the policy that did best on "
+            f"{evaluation.validation_episodes} validation episodes (seeds "
+            f"{evaluation.validation_seed} …, none of them held out) among the evaluations of "
+            f"the last {evaluation.select_over:.0%} of its steps (hold, then success, then "
+            "final distance), flown on the held-out goals; the learning curves are the "
+            "policies as trained. Which one, and the last policy's held-out metrics:\n\n"
+            + results_table(runs, LAST_POLICY_METRICS)
+        )
     report = root / "report.md"
     write_text_atomic(
         report,
@@ -1036,6 +1187,7 @@ def write_quadrotor_report(root: Path, config: QuadrotorConfig, command: str = "
         f"{config.shaping.terminal_reward:g}. Last row: the {REFERENCE} "
         "(stlreward.envs.controllers.GeometricController) on the same episodes.\n\n"
         + table
+        + selection
         + f"\n\n![learning curves]({figure.name})\n\n"
         "First panel: each arm's own training reward (mean per step over each rollout), "
         "mapped to [0, 1] by that arm's minimum and maximum over its runs (the paper's "

@@ -149,6 +149,20 @@ def test_config_defaults_are_table_ii() -> None:
             "needs the vectorized learner",
         ),
         ({"learner": {"error_integral_scale": "clip"}}, "needs env.error_integral"),
+        ({"evaluation": {"select_over": 1.0}}, r"select_over must be in \[0, 1\)"),
+        ({"evaluation": {"select_over": 0.5, "every": 0}}, "needs evaluation.every > 0"),
+        (
+            {"evaluation": {"select_over": 0.5, "validation_seed": 1_000_010}},
+            r"seeds 1000010 … 1000049\) overlap the held-out ones \(1000000 … 1000019\)",
+        ),
+        (
+            {"evaluation": {"select_over": 0.5}, "learner": {"implementation": "sb3"}},
+            "select_over is implemented by the vectorized learner only",
+        ),
+        (
+            {"evaluation": {"select_over": 0.5, "validation_episodes": 0}},
+            "validation_episodes must be >= 1",
+        ),
     ],
 )
 def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> None:
@@ -468,6 +482,75 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     assert max(result["success"] for result in results) > 0
 
 
+def _tiny_design(**evaluation: object) -> QuadrotorConfig:
+    design = json.loads(json.dumps(quadrotor.LEARNING_DESIGN))
+    design["learner"].update(n_envs=4, n_steps=64, batch_size=128, n_epochs=1)
+    return from_mapping(
+        QuadrotorConfig,
+        {
+            **design,
+            "arms": ["vanilla"],
+            "seeds": 3,
+            "steps": 1280,
+            "workers": 1,
+            "evaluation": {"episodes": 3, "every": 256, "trajectories": 1, **evaluation},
+        },
+    )
+
+
+def test_selection_keeps_the_validation_best_policy_and_reports_the_last(tmp_path: Path) -> None:
+    """With ``select_over``, each run's result is the policy of the last half of its steps
+    that scored best on the validation episodes, flown on the held-out ones; training and the
+    learning curves are those of a run without selection, and the last policy is reported."""
+    plain, selecting = _tiny_design(), _tiny_design(select_over=0.5, validation_episodes=4)
+    quadrotor.CASE_STUDY.run_experiment(plain, tmp_path / "plain", quiet=True)
+    report = quadrotor.CASE_STUDY.run_experiment(selecting, tmp_path / "selecting", quiet=True)
+    assert "validation episodes (seeds 2000000 …" in report.read_text()
+    chose_earlier = 0
+    for seed in range(3):
+        a, b = (
+            tmp_path / "plain" / f"vanilla__seed{seed}",
+            tmp_path / "selecting" / f"vanilla__seed{seed}",
+        )
+        for name in ("eval.csv", "rollouts.csv", "episodes.csv"):
+            assert (a / name).read_text() == (b / name).read_text(), name
+        last = json.loads((a / "result.json").read_text())["result"]
+        result = json.loads((b / "result.json").read_text())["result"]
+        with open(b / "validation.csv") as handle:
+            rows = list(csv.DictReader(handle))
+        steps = [int(float(r["step"])) for r in rows]
+        assert steps == [768, 1024, 1280]  # the evaluations of the last half, the final one too
+        scores = [
+            (float(r["hold"]), float(r["success"]), -float(r["final_distance"])) for r in rows
+        ]
+        best = max(range(len(rows)), key=lambda i: (scores[i], i))  # a tie: the later
+        assert result["selected_step"] == steps[best]
+        kept = [float(r["kept"]) for r in rows]
+        assert kept == [float(scores[i] >= max(scores[: i + 1])) for i in range(len(rows))]
+        for key in ("success", "hold", "final_distance"):
+            assert result[f"last_{key}"] == pytest.approx(last[key])
+        flown = quadrotor.evaluate(
+            PPOAgent.load(b / "policy.pt"), selecting.evaluation, selecting.env, 0.995
+        )
+        np.testing.assert_allclose(
+            flown["final_distance"], result["eval_final_distance"], rtol=1e-5
+        )
+        if steps[best] != 1280:
+            chose_earlier += 1
+            flown = quadrotor.evaluate(
+                PPOAgent.load(b / "last_policy.pt"), selecting.evaluation, selecting.env, 0.995
+            )
+            np.testing.assert_allclose(
+                flown["final_distance"], last["eval_final_distance"], rtol=1e-5
+            )
+        else:  # the last policy: the result is a plain run's, plus what selection adds
+            timing = {"train_steps_per_s"}
+            assert {k: v for k, v in last.items() if k not in timing} == {
+                k: result[k] for k in last if k not in timing
+            }
+    assert chose_earlier  # the case this test is for: a policy before the last one
+
+
 def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_results(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -484,7 +567,13 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
             "seeds": 2,
             "steps": 1024,
             "workers": 1,
-            "evaluation": {"episodes": 2, "every": 512, "trajectories": 1},
+            "evaluation": {
+                "episodes": 2,
+                "every": 512,
+                "trajectories": 1,
+                "select_over": 0.5,  # the policy kept so far is part of the checkpoint
+                "validation_episodes": 2,
+            },
         },
     )
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
@@ -518,7 +607,7 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
         assert {k: v for k, v in first.items() if k not in timing} == {
             k: v for k, v in second.items() if k not in timing
         }
-        for name in ("episodes.csv", "eval.csv", "rollouts.csv", "stl.csv"):
+        for name in ("episodes.csv", "eval.csv", "rollouts.csv", "stl.csv", "validation.csv"):
             assert (a / name).read_text() == (b / name).read_text(), name
         with np.load(a / "trajectories.npz") as x, np.load(b / "trajectories.npz") as y:
             assert all(np.array_equal(x[key], y[key], equal_nan=True) for key in x.files)
