@@ -214,6 +214,11 @@ class History:
             grid = self._grids[shape] = (ks.astype(np.intp), es.astype(np.intp))
         return grid
 
+    def settle(self) -> None:
+        """Mark every written step as rewarded, for a reader that delivers no rewards (episode
+        statistics): no run stays open, so the rings keep to an episode's length."""
+        self.open[:] = 0
+
     def cut(self, envs: IntArray) -> Batch:
         """The newest step of each of ``envs`` as a batch that ends its open run with neither
         flag, so that a labeller rewards a cut of the stream as it would an episode's end."""

@@ -170,7 +170,7 @@ class RewardStatistics:
             self._history = History(shape[1], memory=None, payloads=False)
         history = self._history
         batch = history.extend(signals, None, stepped, terminated, truncated, np.zeros(shape))
-        history.open[:] = 0  # no steps wait for a reward here: keep the rings episode-sized
+        history.settle()  # no step waits for a reward here
         ending = np.flatnonzero(batch.ended)
         if ending.size:
             self._judge(batch, ending)
