@@ -170,9 +170,11 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
         from_mapping(QuadrotorConfig, data)
 
 
-def test_the_design_config_file_is_the_learning_design() -> None:
-    """``quadrotor_v10.toml`` writes out LEARNING_DESIGN, the design of the results page."""
-    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v10.toml")
+@pytest.mark.parametrize("name", ["quadrotor_v10.toml", "quadrotor_v12.toml"])
+def test_the_design_config_file_is_the_learning_design(name: str) -> None:
+    """``quadrotor_v10.toml`` writes out LEARNING_DESIGN; ``quadrotor_v12.toml``, the run of
+    the results page, is the same design at another budget with model selection."""
+    written = load_config(QuadrotorConfig, CONFIGS / name)
     design = quadrotor.learning_design()
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)

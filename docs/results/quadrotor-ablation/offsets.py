@@ -10,6 +10,9 @@ policy and prints, over the last second of each episode, as medians over the epi
 * ``spread``: how far the position wanders about that mean;
 * ``body_bias``: the horizontal offset turned into the frame of the quadrotor's heading (yaw):
   the part of the offset a policy keeps whatever its heading;
+* ``misses_resting_outside`` / ``misses_inside_on_average``: the shares of the episodes
+  (not medians) that miss hold with their mean offset outside the 5-cm radius, or with it
+  inside (they arrive late or wander out);
 * ``follows_goal``: the correlation over the episodes between the goal's x (and y) and the
   offset's, averaged over the two axes: near 0 when where a policy stops does not depend on
   where the goal is;
@@ -35,6 +38,7 @@ from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
 
 LAST_SECOND = 200  # steps at 200 Hz
+GOAL_RADIUS = 0.05  # hold: every step of the last second within it [m]
 YAW = 5  # observation index of the yaw angle (roll, pitch, yaw at 3, 4, 5)
 
 
@@ -52,6 +56,9 @@ def offsets(states: np.ndarray) -> dict[str, float]:
     body = np.stack([cos * mean[:, 0] + sin * mean[:, 1], -sin * mean[:, 0] + cos * mean[:, 1]])
     goal = last[:, 0, 12:14]
     follows = [np.corrcoef(goal[:, axis], mean[:, axis])[0, 1] for axis in (0, 1)]
+    distance = np.linalg.norm(relative, axis=2)
+    rests_outside = np.linalg.norm(mean, axis=1) >= GOAL_RADIUS
+    held = (distance < GOAL_RADIUS).all(axis=1)
     return {
         "offset": float(np.median(np.linalg.norm(mean, axis=1))),
         "below": float(np.median(mean[:, 2])),
@@ -59,6 +66,10 @@ def offsets(states: np.ndarray) -> dict[str, float]:
         "spread": float(np.median(spread)),
         "body_bias": float(np.linalg.norm(np.median(body, axis=1))),
         "follows_goal": float(np.mean(follows)),
+        # why the episodes that do not hold miss: at rest outside the radius, or inside it on
+        # average but not over the whole last second (arrived late, or wanders out)
+        "misses_resting_outside": float(rests_outside.mean()),
+        "misses_inside_on_average": float((~held & ~rests_outside).mean()),
     }
 
 
