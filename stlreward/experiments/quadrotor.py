@@ -577,8 +577,11 @@ class _Kept:
 
 def _validation_score(means: dict[str, float]) -> tuple[float, float, float]:
     """Hold, then success, then nearness (higher is better; an undefined mean scores worst)."""
-    values = (means["hold"], means["success"], -means["final_distance"])
-    return tuple(-math.inf if math.isnan(v) else v for v in values)  # type: ignore[return-value]
+
+    def defined(value: float) -> float:
+        return -math.inf if math.isnan(value) else value
+
+    return defined(means["hold"]), defined(means["success"]), defined(-means["final_distance"])
 
 
 @dataclass
