@@ -13,20 +13,12 @@ hold (does the validation rank policies as the held-out episodes do?)::
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-
-def _rows(path: Path) -> dict[int, dict[str, float]]:
-    with open(path) as handle:
-        return {
-            int(float(r["step"])): {k: float(v) for k, v in r.items()}
-            for r in csv.DictReader(handle)
-        }
+from stlreward.experiments.report import load_runs, read_csv
 
 
 def main() -> None:
@@ -35,31 +27,29 @@ def main() -> None:
     args = parser.parse_args()
     by_arm: dict[str, list[tuple[float, float]]] = defaultdict(list)
     pairs: dict[str, list[tuple[float, float]]] = defaultdict(list)
-    for run in sorted(
-        args.root.glob("*/validation.csv"),
-        key=lambda p: (p.parent.name.split("__seed")[0], int(p.parent.name.split("__seed")[1])),
-    ):
-        folder = run.parent
-        result_file = folder / "result.json"
-        if not result_file.exists():
-            continue
-        result = json.loads(result_file.read_text())["result"]
-        validation, held_out = _rows(run), _rows(folder / "eval.csv")
-        arm = folder.name.split("__")[0]
-        chosen, last = 100 * result["hold"], 100 * result["last_hold"]
-        by_arm[arm].append((chosen, last))
-        steps = sorted(validation)
-        for step in steps:
-            pairs[arm].append((validation[step]["hold"], held_out[step]["hold"]))
-        cells = " ".join(
-            f"{step / 1e6:.2f}M:{100 * validation[step]['hold']:.0f}"
-            f"/{100 * held_out[step]['hold']:.0f}"
-            for step in steps
-        )
-        print(
-            f"{folder.name}: chose {result['selected_step'] / 1e6:.2f} M, hold {chosen:.0f} % "
-            f"(last {last:.0f} %); validation/held-out hold per candidate: {cells}"
-        )
+    for arm, runs in load_runs(args.root).items():
+        for folder, record in runs:
+            if not (folder / "validation.csv").exists():
+                continue
+            result = record["result"]
+            validation = read_csv(folder / "validation.csv")
+            held_out = read_csv(folder / "eval.csv")
+            held_out_hold = dict(zip(held_out["step"], held_out["hold"], strict=True))
+            chosen, last = 100 * result["hold"], 100 * result["last_hold"]
+            by_arm[arm].append((chosen, last))
+            candidates = [
+                (step, hold, held_out_hold[step])
+                for step, hold in zip(validation["step"], validation["hold"], strict=True)
+            ]
+            pairs[arm].extend((hold, other) for _, hold, other in candidates)
+            cells = " ".join(
+                f"{step / 1e6:.2f}M:{100 * hold:.0f}/{100 * other:.0f}"
+                for step, hold, other in candidates
+            )
+            print(
+                f"{folder.name}: chose {result['selected_step'] / 1e6:.2f} M, hold {chosen:.0f} % "
+                f"(last {last:.0f} %); validation/held-out hold per candidate: {cells}"
+            )
     for arm, rows in by_arm.items():
         chosen, last = np.array(rows).T
         validation, held_out = np.array(pairs[arm]).T
