@@ -3,7 +3,8 @@
 Trains S seeds of one arm on the learning design with named changes, as one batch of the
 vectorised PPO (the trainer and env of ``stlreward experiment quadrotor``), and prints, every
 ``--every`` env steps, each seed's success, hold, crash and final distance on the 20 held-out
-evaluation episodes, and the mean length of the last 2 000 training episodes::
+evaluation episodes, the median time to goal of its successes (``t``), and the mean length of
+the last 2 000 training episodes::
 
     python docs/results/quadrotor-ablation/explore.py --seeds 2 --steps 4000000 --tag v11
     python docs/results/quadrotor-ablation/explore.py --arm bhnr_scaled --set learner.gamma=0.99
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -84,7 +86,8 @@ def main() -> None:
             cells.append(
                 f"s{np.mean(m['success']):.2f} h{np.mean(m['hold']):.2f} "
                 f"c{np.mean(m['crash']):.2f} d{np.mean(m['final_distance']):.3f} "
-                f"(median {np.median(m['final_distance']):.3f})"
+                f"(median {np.median(m['final_distance']):.3f}) "
+                f"t{np.nanmedian(m['time_to_goal']) if m['success'].any() else math.nan:.2f}"
             )
             saved[f"states{seeds[k]}"] = episodes.states
         if args.save:  # the last evaluation's episodes, for a closer look

@@ -13,6 +13,8 @@ policy and prints, over the last second of each episode, as medians over the epi
 * ``misses_resting_outside`` / ``misses_inside_on_average``: the shares of the episodes
   (not medians) that miss hold with their mean offset outside the 5-cm radius, or with it
   inside (they arrive late or wander out);
+* ``closing_10_20cm`` / ``closing_20_50cm``: the median speed towards the goal (m/s) over the
+  steps 10-20 cm and 20-50 cm from it, over the whole episodes: how fast the approach ends;
 * ``follows_goal``: the correlation over the episodes between the goal's x (and y) and the
   offset's, averaged over the two axes: near 0 when where a policy stops does not depend on
   where the goal is;
@@ -57,6 +59,7 @@ def offsets(states: np.ndarray) -> dict[str, float]:
     goal = last[:, 0, 12:14]
     follows = [np.corrcoef(goal[:, axis], mean[:, axis])[0, 1] for axis in (0, 1)]
     distance = np.linalg.norm(relative, axis=2)
+    closing = approach_speeds(states)
     rests_outside = np.linalg.norm(mean, axis=1) >= GOAL_RADIUS
     held = (distance < GOAL_RADIUS).all(axis=1)
     return {
@@ -70,7 +73,23 @@ def offsets(states: np.ndarray) -> dict[str, float]:
         # average but not over the whole last second (arrived late, or wanders out)
         "misses_resting_outside": float(rests_outside.mean()),
         "misses_inside_on_average": float((~held & ~rests_outside).mean()),
+        **closing,
     }
+
+
+def approach_speeds(states: np.ndarray) -> dict[str, float]:
+    """Median speed towards the goal over the steps of all episodes 10-20 cm and 20-50 cm
+    from it (values 6:9 of the observation are the velocity, 16:19 the goal - position)."""
+    relative, velocity = states[:, :, 16:19], states[:, :, 6:9]
+    distance = np.linalg.norm(relative, axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # NaN: steps after an episode ended
+        closing = (velocity * relative).sum(axis=2) / distance
+    speeds = {}
+    for low, high in ((0.1, 0.2), (0.2, 0.5)):
+        band = (distance >= low) & (distance < high)
+        median = float(np.median(closing[band])) if band.any() else float("nan")
+        speeds[f"closing_{low * 100:.0f}_{high * 100:.0f}cm"] = median
+    return speeds
 
 
 def main() -> None:
