@@ -35,12 +35,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
 
-LAST_SECOND = 200  # steps at 200 Hz
-GOAL_RADIUS = 0.05  # hold: every step of the last second within it [m]
+LAST_SECOND = round(q.HOLD_TIME / DT)  # the steps over which hold is judged (200 at 200 Hz)
 YAW = 5  # observation index of the yaw angle (roll, pitch, yaw at 3, 4, 5)
 
 
@@ -60,8 +60,8 @@ def offsets(states: np.ndarray) -> dict[str, float]:
     follows = [np.corrcoef(goal[:, axis], mean[:, axis])[0, 1] for axis in (0, 1)]
     distance = np.linalg.norm(relative, axis=2)
     closing = approach_speeds(states)
-    rests_outside = np.linalg.norm(mean, axis=1) >= GOAL_RADIUS
-    held = (distance < GOAL_RADIUS).all(axis=1)
+    rests_outside = np.linalg.norm(mean, axis=1) > q.GOAL_RADIUS
+    held = (distance <= q.GOAL_RADIUS).all(axis=1)  # episode_metrics' hold
     return {
         "offset": float(np.median(np.linalg.norm(mean, axis=1))),
         "below": float(np.median(mean[:, 2])),
