@@ -104,9 +104,17 @@ class TaskOptions:
             ± r · 1 s (integrating only near the goal and clipping are the usual guards
             against wind-up); None, none. A policy that reads it can cancel a steady offset
             from the goal as the integral term of a PID controller does (3 more values, last).
+        heading_frame: express the appended goal-relative values (``g - x``, the near-goal
+            error, the error integral) in the heading frame, the world frame turned about z
+            by the yaw, and append the velocity in that frame after the rotor speeds (3 more
+            values). The dynamics do not depend on the heading, so in this frame the command
+            that holds a given offset does not either; in the world frame a policy must learn
+            the rotation by its yaw, which drifts. The paper's 16 values stay in the world
+            frame. Needs ``extended_observation``.
 
     Raises:
-        EnvError: for a scale outside (0, 1], a non-positive bound or a non-finite reward.
+        EnvError: for a scale outside (0, 1], a non-positive bound, a non-finite reward or
+            ``heading_frame`` without ``extended_observation``.
     """
 
     action_scale: float | None = None
@@ -116,6 +124,7 @@ class TaskOptions:
     extended_observation: bool = False
     near_goal_error: float | None = None
     error_integral: float | None = None
+    heading_frame: bool = False
 
     def __post_init__(self) -> None:
         scale = self.action_scale
@@ -127,13 +136,15 @@ class TaskOptions:
                 raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
         if self.terminal_reward is not None and not math.isfinite(self.terminal_reward):
             raise EnvError(f"terminal_reward must be finite or None, got {self.terminal_reward!r}")
+        if self.heading_frame and not self.extended_observation:
+            raise EnvError("heading_frame needs extended_observation: it turns the values it adds")
 
     @property
     def obs_dim(self) -> int:
         """Length of the observation vector."""
         base = EXTENDED_OBS_DIM if self.extended_observation else OBS_DIM
         extras = (self.near_goal_error, self.error_integral)
-        return base + 3 * sum(extra is not None for extra in extras)
+        return base + 3 * (sum(extra is not None for extra in extras) + self.heading_frame)
 
 
 def _fraction(name: str, value: float, *, zero: bool) -> float:
@@ -234,12 +245,17 @@ def _single_spaces(
         top = params.max_rotor_speed / params.hover_rotor_speed - 1.0
         low = np.concatenate([low, [-big] * 3, [-1.0] * 4]).astype(np.float32)
         high = np.concatenate([high, [big] * 3, [top] * 4]).astype(np.float32)
+    if task.heading_frame:
+        low = np.concatenate([low, [-big] * 3]).astype(np.float32)
+        high = np.concatenate([high, [big] * 3]).astype(np.float32)
     if task.near_goal_error is not None:
         low = np.concatenate([low, [-1.0] * 3]).astype(np.float32)
         high = np.concatenate([high, [1.0] * 3]).astype(np.float32)
     if task.error_integral is not None:
-        low = np.concatenate([low, [-task.error_integral] * 3]).astype(np.float32)
-        high = np.concatenate([high, [task.error_integral] * 3]).astype(np.float32)
+        # turned into the heading frame, a horizontal pair clipped to +-r has length up to r sqrt 2
+        bound = task.error_integral * (math.sqrt(2.0) if task.heading_frame else 1.0)
+        low = np.concatenate([low, [-bound] * 3]).astype(np.float32)
+        high = np.concatenate([high, [bound] * 3]).astype(np.float32)
     observation_space = spaces.Box(low, high, dtype=np.float32)
     action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
     return observation_space, action_space
@@ -368,17 +384,23 @@ class _QuadrotorBatch:
         obs[:, 9:12] = self.state[BODY_RATE].T
         obs[:, 12:15] = self.goal.T
         obs[:, 15] = self.collision
+        relative, integral = self.goal - self.state[POSITION], self.error_integral
+        if self.task.heading_frame:
+            yaw = self.euler[2]
+            relative, integral = _to_heading(relative, yaw), _to_heading(integral, yaw)
         if self.task.extended_observation:
-            obs[:, 16:19] = (self.goal - self.state[POSITION]).T
+            obs[:, 16:19] = relative.T
             obs[:, 19:23] = (self.state[ROTOR_SPEED] / self.params.hover_rotor_speed - 1.0).T
         column = EXTENDED_OBS_DIM if self.task.extended_observation else OBS_DIM
+        if self.task.heading_frame:
+            obs[:, column : column + 3] = _to_heading(self.state[VELOCITY], self.euler[2]).T
+            column += 3
         radius = self.task.near_goal_error
         if radius is not None:
-            offset = (self.goal - self.state[POSITION]) / radius
-            obs[:, column : column + 3] = np.clip(offset, -1.0, 1.0).T
+            obs[:, column : column + 3] = np.clip(relative / radius, -1.0, 1.0).T
             column += 3
         if self.task.error_integral is not None:
-            obs[:, column : column + 3] = self.error_integral.T
+            obs[:, column : column + 3] = integral.T
         return obs
 
     def info(self) -> dict[str, NDArray[Any]]:
@@ -392,6 +414,14 @@ class _QuadrotorBatch:
         """Raise ResetNeeded unless every quadrotor has been reset at least once."""
         if not self.is_reset.all():
             raise ResetNeeded("Cannot call step() before reset(): the quadrotor has no state yet.")
+
+
+def _to_heading(vectors: NDArray[np.float64], yaw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """World-frame vectors (shape ``(3, N)``) in each quadrotor's heading frame: turned about z
+    by minus its yaw, so that x points where the quadrotor's nose does, seen from above."""
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    x, y = vectors[0], vectors[1]
+    return np.stack([cos * x + sin * y, cos * y - sin * x, vectors[2]])
 
 
 def _norm(rows: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -125,6 +125,15 @@ ABSOLUTE_COLUMNS = tuple(
 """The observation's absolute coordinates, the position and the goal, which
 ``learner.policy_inputs = "relative"`` hides from the policy (the dynamics depend on neither,
 only on the goal relative to the position; the ground aside)."""
+VELOCITY_COLUMNS = (6, 7, 8)
+"""The world-frame velocity, which ``learner.policy_inputs = "heading"`` also hides: the
+policy reads it in the heading frame (``env.heading_frame``)."""
+POLICY_HIDES = {
+    "all": (),
+    "relative": ABSOLUTE_COLUMNS,
+    "heading": ABSOLUTE_COLUMNS + VELOCITY_COLUMNS,
+}
+"""The observation values each ``learner.policy_inputs`` keeps from the policy's mean network."""
 ARMS = arms.ARMS
 GOAL_RADIUS = 0.05
 """Spec (7): within 5 cm of the goal ..."""
@@ -194,11 +203,14 @@ class LearnerConfig:
     """None: that standard deviation weighs every step since the start alike (Gymnasium's
     rule); n: it forgets, weighing about the last n steps of each sub-environment, so that the
     first episodes' crashes stop setting the scale once the policy flies"""
-    policy_inputs: Literal["all", "relative"] = "all"
+    policy_inputs: Literal["all", "relative", "heading"] = "all"
     """``"all"``: the policy sees the whole observation; ``"relative"``: not the absolute
     position nor the goal (observation values 0–2 and 12–14), only the goal relative to the
     position (needs ``env.extended_observation``), so that where it holds still cannot depend
-    on where in the room the goal is; the value network still sees everything"""
+    on where in the room the goal is; ``"heading"``: nor the world-frame velocity (values
+    6–8), which it reads in the heading frame instead (needs ``env.heading_frame``), so that
+    what it does about an offset cannot depend on its yaw either; the value network still
+    sees everything"""
     error_integral_scale: Literal["running", "clip"] = "running"
     """how ``normalize_observations`` scales ``env.error_integral``'s three values:
     ``"running"``, by their running statistics like every other feature; ``"clip"``, divided by
@@ -216,8 +228,10 @@ class LearnerConfig:
                 f"learner.implementation must be 'vectorized' or 'sb3', received "
                 f"{self.implementation!r}"
             )
-        if self.policy_inputs == "relative" and self.implementation == "sb3":
-            raise ConfigError("learner.policy_inputs = 'relative' needs the vectorized learner")
+        if self.policy_inputs != "all" and self.implementation == "sb3":
+            raise ConfigError(
+                f"learner.policy_inputs = {self.policy_inputs!r} needs the vectorized learner"
+            )
         if self.reward_norm_memory is not None and not self.normalize_rewards:
             raise ConfigError("learner.reward_norm_memory needs learner.normalize_rewards = true")
         if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
@@ -248,7 +262,7 @@ class LearnerConfig:
             sde_sample_freq=self.sde_sample_freq,
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
-            policy_ignores=ABSOLUTE_COLUMNS if self.policy_inputs == "relative" else (),
+            policy_ignores=POLICY_HIDES[self.policy_inputs],
             fixed_scales=fixed_scales,
         )
 
@@ -295,6 +309,10 @@ class EnvConfig:
     error_integral: float | None = None
     """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
     each axis clipped to ± r · 1 s (None: not)"""
+    heading_frame: bool = False
+    """the appended goal-relative values (goal − position, the near-goal error, the error
+    integral) in the heading frame (the world frame turned about z by the yaw), and the
+    velocity in that frame appended after the rotor speeds; the paper's 16 stay as they are"""
     curriculum_steps: int = 0
     """goal curriculum for training (never for evaluation): over the first this many env steps
     per run, each new episode's goal lies at a fraction of its drawn offset from the start that
@@ -350,6 +368,7 @@ class EnvConfig:
             extended_observation=self.extended_observation,
             near_goal_error=self.near_goal_error,
             error_integral=self.error_integral,
+            heading_frame=self.heading_frame,
         )
 
 
@@ -421,11 +440,19 @@ class QuadrotorConfig:
 
     def __post_init__(self) -> None:
         arms.check_runs(self)
-        if self.learner.policy_inputs == "relative" and not self.env.extended_observation:
+        inputs = self.learner.policy_inputs
+        if inputs != "all" and not self.env.extended_observation:
             raise ConfigError(
-                "learner.policy_inputs = 'relative' needs env.extended_observation = true: "
+                f"learner.policy_inputs = {inputs!r} needs env.extended_observation = true: "
                 "without it the policy would not see the goal at all"
             )
+        if inputs == "heading" and not self.env.heading_frame:
+            raise ConfigError(
+                "learner.policy_inputs = 'heading' needs env.heading_frame = true: without it "
+                "the policy would not see its velocity at all"
+            )
+        if self.env.heading_frame and not self.env.extended_observation:
+            raise ConfigError("env.heading_frame needs env.extended_observation = true")
         if self.learner.error_integral_scale == "clip" and not (
             self.env.error_integral is not None and self.learner.normalize_observations
         ):

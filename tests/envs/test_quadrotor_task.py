@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stlreward.envs import CRAZYFLIE_2, QuadrotorEnv, QuadrotorVectorEnv
+from stlreward.envs._dynamics import quaternion_to_euler
 from stlreward.envs.quadrotor_v0 import (
     EXTENDED_OBS_DIM,
     TaskOptions,
@@ -125,6 +126,66 @@ def test_the_near_goal_error_is_the_offset_over_the_radius_clipped_before_the_in
     assert envs.single_observation_space.contains(obs[0])
 
 
+HEADING = TaskOptions(
+    action_scale=0.3,
+    extended_observation=True,
+    near_goal_error=0.1,
+    error_integral=0.15,
+    heading_frame=True,
+)
+
+
+def test_the_heading_frame_turns_the_appended_vectors_by_the_yaw() -> None:
+    """Nose along +y (yaw 90 deg): a goal 2 cm along +x lies to the right (heading y -0.02), a
+    velocity along +y is forward; heights stay; the paper's 16 values keep the world frame."""
+    assert HEADING.obs_dim == EXTENDED_OBS_DIM + 9
+    envs = QuadrotorVectorEnv(1, task=HEADING)
+    envs.reset(seed=SEED)
+    batch = envs._batch
+    batch.state[0:3, 0], batch.goal[:, 0] = [0.0, 0.0, 1.0], [0.02, 0.0, 1.03]
+    batch.state[3:6, 0] = [0.0, 0.5, 0.1]
+    batch.state[6:10, 0] = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+    batch.euler = quaternion_to_euler(batch.state[6:10])
+    batch.error_integral[:, 0] = [0.01, 0.0, -0.002]
+    obs = batch.observations()[0]
+    np.testing.assert_allclose(obs[5], np.pi / 2, atol=1e-6)
+    np.testing.assert_allclose(obs[6:9], [0.0, 0.5, 0.1], atol=1e-6)  # world frame, as before
+    np.testing.assert_allclose(obs[16:19], [0.0, -0.02, 0.03], atol=1e-6)
+    np.testing.assert_allclose(obs[23:26], [0.5, 0.0, 0.1], atol=1e-6)  # velocity: forward
+    np.testing.assert_allclose(obs[26:29], [0.0, -0.2, 0.3], atol=1e-6)  # near-goal error
+    np.testing.assert_allclose(obs[29:32], [0.0, -0.01, -0.002], atol=1e-6)  # integral, last
+    assert envs.single_observation_space.contains(obs)
+
+
+@settings(max_examples=25, deadline=None)
+@given(turn=st.floats(-np.pi, np.pi), seed=st.integers(0, 2**16))
+def test_heading_frame_values_do_not_change_when_the_whole_scene_turns_about_z(
+    turn: float, seed: int
+) -> None:
+    """The same flight seen from a room turned by ``turn`` about z (position, goal, velocity,
+    attitude and error integral turned; body rates are body-frame): every heading-frame value
+    is the same, so a policy that reads them acts the same whatever its heading."""
+    envs = QuadrotorVectorEnv(2, task=HEADING)
+    envs.reset(seed=[seed, seed])
+    batch = envs._batch
+    rng = np.random.default_rng(seed)
+    batch.error_integral[:, :] = rng.uniform(-0.1, 0.1, (3, 1))
+    batch.goal[:, :] = batch.state[0:3, :1] + rng.uniform(-0.2, 0.2, (3, 1))
+    c, s = np.cos(turn), np.sin(turn)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    for rows in (slice(0, 3), slice(3, 6)):
+        batch.state[rows, 1] = rotation @ batch.state[rows, 0]
+    batch.goal[:, 1] = rotation @ batch.goal[:, 0]
+    batch.error_integral[:, 1] = rotation @ batch.error_integral[:, 0]
+    w, x, y, z = batch.state[6:10, 0]  # (cos t/2, 0, 0, sin t/2) times the attitude
+    hc, hs = np.cos(turn / 2), np.sin(turn / 2)
+    batch.state[6:10, 1] = [hc * w - hs * z, hc * x - hs * y, hc * y + hs * x, hc * z + hs * w]
+    batch.euler = quaternion_to_euler(batch.state[6:10])
+    obs = batch.observations()
+    heading = [3, 4, *range(9, 12), *range(16, 32)]  # roll, pitch, body rates, appended values
+    np.testing.assert_allclose(obs[1, heading], obs[0, heading], atol=2e-5)
+
+
 def test_leaving_the_region_terminates_with_the_terminal_reward() -> None:
     env = QuadrotorEnv(task=DESIGN)
     env.reset(seed=SEED)
@@ -169,6 +230,7 @@ def test_worst_step_reward_bounds_reward_6_inside_the_region() -> None:
         ({"terminal_reward": float("nan")}, "terminal_reward"),
         ({"error_integral": 0.0}, "error_integral"),
         ({"near_goal_error": -0.1}, "near_goal_error"),
+        ({"heading_frame": True}, "heading_frame needs extended_observation"),
     ],
 )
 def test_bad_task_options_are_errors(kwargs: dict[str, float], message: str) -> None:

@@ -143,7 +143,15 @@ def test_config_defaults_are_table_ii() -> None:
         ({"evaluation": {"trajectories": 30}}, r"trajectories must be in 0 … episodes \(20\)"),
         ({"learner": {"n_epoch": 4}}, "unknown key 'n_epoch'"),
         ({"learner": {"policy_inputs": "relative"}}, "needs env.extended_observation"),
-        ({"learner": {"policy_inputs": "relativ"}}, r"must be one of \('all', 'relative'\)"),
+        (
+            {"learner": {"policy_inputs": "relativ"}},
+            r"must be one of \('all', 'relative', 'heading'\)",
+        ),
+        (
+            {"env": {"extended_observation": True}, "learner": {"policy_inputs": "heading"}},
+            "'heading' needs env.heading_frame",
+        ),
+        ({"env": {"heading_frame": True}}, "heading_frame needs env.extended_observation"),
         (
             {"learner": {"policy_inputs": "relative", "implementation": "sb3"}},
             "needs the vectorized learner",
@@ -194,6 +202,27 @@ def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
     position, goal = obs[:, list(ignored[:3])], obs[:, list(ignored[3:])]
     np.testing.assert_allclose(obs[:, 16:19], goal - position, atol=1e-6)
     assert LearnerConfig().ppo_settings().policy_ignores == ()
+
+
+def test_a_heading_policy_reads_its_velocity_in_the_heading_frame_only() -> None:
+    config = from_mapping(
+        QuadrotorConfig,
+        {
+            "env": {"extended_observation": True, "heading_frame": True},
+            "learner": {"policy_inputs": "heading"},
+        },
+    )
+    ignored = config.learner.ppo_settings().policy_ignores
+    assert sorted(ignored) == [0, 1, 2, 6, 7, 8, 12, 13, 14]
+    env = QuadrotorVectorEnv(3, task=config.env.task(config.learner.gamma))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (3, 26)
+    # what it reads instead: the same speed and height change, turned by the yaw
+    np.testing.assert_allclose(
+        np.linalg.norm(obs[:, 23:26], axis=1), np.linalg.norm(obs[:, 6:9], axis=1), rtol=1e-5
+    )
+    np.testing.assert_allclose(obs[:, 25], obs[:, 8], atol=1e-6)
+    assert not np.allclose(obs[:, 23:25], obs[:, 6:8], atol=1e-4)  # the start yaws are not 0
 
 
 def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_values() -> None:

@@ -45,12 +45,11 @@ YAW = 5  # observation index of the yaw angle (roll, pitch, yaw at 3, 4, 5)
 
 
 def offsets(states: np.ndarray) -> dict[str, float]:
-    """Medians over episodes of the last second (observations ``(E, T, obs)``, whose values
-    16:19 are the goal relative to the position), over the episodes that ran to the time limit
-    (one that left the region has no last second)."""
+    """Medians over episodes of the last second (observations ``(E, T, obs)``), over the
+    episodes that ran to the time limit (one that left the region has no last second)."""
     last = states[:, -LAST_SECOND:]
-    last = last[~np.isnan(last[:, :, 16:19]).any(axis=(1, 2))]  # episodes that ran to the end
-    relative = last[:, :, 16:19]
+    last = last[~np.isnan(last[:, :, 0:3]).any(axis=(1, 2))]  # episodes that ran to the end
+    relative = goal_offset(last)
     mean = relative.mean(axis=1)
     spread = np.linalg.norm(relative - mean[:, None], axis=2).mean(axis=1)
     yaw = last[:, :, YAW].mean(axis=1)
@@ -77,10 +76,17 @@ def offsets(states: np.ndarray) -> dict[str, float]:
     }
 
 
+def goal_offset(states: np.ndarray) -> np.ndarray:
+    """The goal relative to the position in the world frame, from the paper's values (goal
+    12:15, position 0:3): the appended ``g - x`` is in the heading frame under
+    ``env.heading_frame``."""
+    return states[..., 12:15] - states[..., 0:3]
+
+
 def approach_speeds(states: np.ndarray) -> dict[str, float]:
     """Median speed towards the goal over the steps of all episodes 10-20 cm and 20-50 cm
-    from it (values 6:9 of the observation are the velocity, 16:19 the goal - position)."""
-    relative, velocity = states[:, :, 16:19], states[:, :, 6:9]
+    from it (values 6:9 of the observation are the world-frame velocity)."""
+    relative, velocity = goal_offset(states), states[:, :, 6:9]
     distance = np.linalg.norm(relative, axis=2)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN: steps after an episode ended
         closing = (velocity * relative).sum(axis=2) / distance
