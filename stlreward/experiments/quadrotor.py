@@ -332,6 +332,8 @@ class EnvConfig:
                 "env.near_goal_share must be in [0, 1] and env.near_goal_scale in (0, 1], "
                 f"received {self.near_goal_share} and {self.near_goal_scale}"
             )
+        if self.heading_frame and not self.extended_observation:
+            raise ConfigError("env.heading_frame needs env.extended_observation = true")
         if self.curriculum_steps < 0 or not 0 < self.curriculum_start <= 1:
             raise ConfigError(
                 "env.curriculum_steps must be >= 0 and env.curriculum_start in (0, 1], "
@@ -451,8 +453,6 @@ class QuadrotorConfig:
                 "learner.policy_inputs = 'heading' needs env.heading_frame = true: without it "
                 "the policy would not see its velocity at all"
             )
-        if self.env.heading_frame and not self.env.extended_observation:
-            raise ConfigError("env.heading_frame needs env.extended_observation = true")
         if self.learner.error_integral_scale == "clip" and not (
             self.env.error_integral is not None and self.learner.normalize_observations
         ):
