@@ -217,7 +217,7 @@ class LearnerConfig:
     their clip (``env.error_integral`` · 1 s) into ± 1. The integral is 0 wherever the quadrotor
     is farther from its goal than its radius, most training steps, so its running std ends near
     1 mm s and a policy that first dwells near a goal sees those inputs jump to the clip
-    (candidate v9 in docs/results/quadrotor.md)"""
+    (candidate v9 in docs/results/quadrotor-history.md)"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
@@ -517,6 +517,11 @@ LEARNING_DESIGN: dict[str, Any] = {
         # the integral of (goal - position) within 0.1 m of the goal, clipped to +-0.1 m s: a
         # PID's integral term, so the policy can tell a steady offset from a passing one
         "error_integral": 0.1,
+        # those three, and the velocity, also in the heading frame (turned about z by the yaw):
+        # the dynamics do not depend on the heading, so the commands that hold an offset do not
+        # either; read in the world frame, the policies held fewer goals the more their yaw had
+        # drifted (design v15; the world-frame velocity stays visible to the policy)
+        "heading_frame": True,
     },
     "learner": {
         "gamma": 0.995,
@@ -530,7 +535,7 @@ LEARNING_DESIGN: dict[str, Any] = {
         "n_epochs": 10,
         # gamma * lambda = 0.993 weights the advantage's rewards over ~140 steps (0.7 s); at
         # 200 Hz the default 0.95 looks 0.1 s ahead and leaves the position term to the critic
-        # (lambda 1 looked better on 2 seeds and was worse on 10: docs/results/quadrotor.md)
+        # (lambda 1 looked better on 2 seeds and was worse on 10: docs/results/quadrotor-history.md)
         "gae_lambda": 0.998,
         "log_std_init": -1.0,
         "normalize_observations": True,

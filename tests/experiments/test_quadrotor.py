@@ -178,11 +178,10 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
         from_mapping(QuadrotorConfig, data)
 
 
-@pytest.mark.parametrize("name", ["quadrotor_v10.toml", "quadrotor_v12.toml"])
-def test_the_design_config_file_is_the_learning_design(name: str) -> None:
-    """``quadrotor_v10.toml`` writes out LEARNING_DESIGN; ``quadrotor_v12.toml``, the run of
-    the results page, is the same design at another budget with model selection."""
-    written = load_config(QuadrotorConfig, CONFIGS / name)
+def test_the_design_config_file_is_the_learning_design() -> None:
+    """``quadrotor_v15.toml``, the run of the results page, writes out LEARNING_DESIGN (with
+    its budget and model selection, which are not part of the design)."""
+    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v15.toml")
     design = quadrotor.learning_design()
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)
@@ -484,7 +483,7 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     less than a tenth of the untrained policy's distance from its goal (its mean action is
     about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away), and one
     reaches some goals. Two seeds, because one seed in ten arrives late on every annealed
-    design (docs/results/quadrotor.md): at 4M of the 10-seed runs, annealed over 6M (v10)
+    design (docs/results/quadrotor-history.md): at 4M of the 10-seed runs, annealed over 6M (v10)
     and 8M (v11), seeds 0 and 1 ended 0.09 and 0.08 m, and 0.14 and 0.08 m, from their goals."""
     design = quadrotor.learning_design()
     config = dataclasses.replace(

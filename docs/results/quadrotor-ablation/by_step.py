@@ -1,7 +1,7 @@
 """Each arm's evaluation metrics at each evaluation step, mean [95 % CI] over seeds.
 
 Reads the ``eval.csv`` of every run in a quadrotor experiment folder, finished or still
-running (the table of ``docs/results/quadrotor.md``'s long comparison); with ``--against``,
+running (the table of ``docs/results/quadrotor-history.md``'s long comparison); with ``--against``,
 each arm and step against another folder's same arm and step (Mann–Whitney U, two-sided; the
 seeds as samples)::
 
