@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import abc
 import concurrent.futures as futures
+import contextlib
 import importlib
 import json
 import multiprocessing
@@ -44,7 +45,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -63,6 +64,7 @@ __all__ = [
     "failure_record",
     "in_batches",
     "limit_threads",
+    "one_torch_thread",
     "run_all",
     "save_record",
     "write_json_atomic",
@@ -353,6 +355,23 @@ def limit_threads(count: int) -> None:
     torch.set_num_threads(count)
 
 
+@contextlib.contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """torch in this process on one thread for the block, as in a pool worker
+    (:func:`limit_threads`), then back to what it was."""
+    try:
+        import torch
+    except ImportError:
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
 def _worker_init(parent: int) -> None:
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     limit_threads(1)
@@ -548,10 +567,14 @@ class LocalBackend(Backend):
         batches = group_runs(function, todo, self.workers)
         folders = [[str(root / spec.run_id) for spec in batch] for batch in batches]
         if self.workers <= 1:
-            for batch, directories in zip(batches, folders, strict=True):
-                for spec in batch:
-                    log.started(spec)
-                yield from zip(batch, _execute(function, batch, directories), strict=True)
+            # One thread, as each pool worker has: torch's default of one per core gave two
+            # one-worker experiments side by side two busy threads each on 2 cores, and each
+            # ran several times slower (measured on the quadrotor).
+            with one_torch_thread():
+                for batch, directories in zip(batches, folders, strict=True):
+                    for spec in batch:
+                        log.started(spec)
+                    yield from zip(batch, _execute(function, batch, directories), strict=True)
             return
         if callable(function) and not isinstance(function, str):
             function = f"{function.__module__}:{function.__qualname__}"  # workers import it

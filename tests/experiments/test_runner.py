@@ -39,6 +39,13 @@ def square(spec: RunSpec, context: RunContext) -> dict:
     return {"value": spec.seed**2}
 
 
+def torch_threads(spec: RunSpec, context: RunContext) -> dict:
+    """A run function that reports how many threads torch gives it."""
+    import torch
+
+    return {"threads": torch.get_num_threads()}
+
+
 def specs(n: int, **params) -> list[RunSpec]:
     return [RunSpec("test", "arm", seed, params) for seed in range(n)]
 
@@ -60,6 +67,29 @@ def test_parallel_workers_give_the_same_records(tmp_path: Path) -> None:
     assert [r["result"] for r in sorted(serial, key=key)] == [
         r["result"] for r in sorted(parallel, key=key)
     ]
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_every_run_has_one_torch_thread_and_the_caller_keeps_its_own(
+    tmp_path: Path, workers: int
+) -> None:
+    """In a pool worker and in this process alike: with torch's default of one thread per
+    core, two experiments side by side each kept two threads busy on 2 cores."""
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        records = run_all(
+            specs(2),
+            "tests.experiments.test_runner:torch_threads",
+            tmp_path,
+            workers=workers,
+            quiet=True,
+        )
+        assert [record["result"]["threads"] for record in records] == [1, 1]
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_finished_runs_are_not_redone(tmp_path: Path) -> None:
