@@ -482,9 +482,9 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
     in the air and inside the region longer than the untrained one, the two end on average at
     less than a tenth of the untrained policy's distance from its goal (its mean action is
     about 0: open-loop hover, which drifts out of the region in 2.2 s, 2.5 m away), and one
-    reaches some goals. Two seeds, because one seed in ten arrives late on every annealed
-    design (docs/results/quadrotor-history.md): at 4M of the 10-seed runs, annealed over 6M (v10)
-    and 8M (v11), seeds 0 and 1 ended 0.09 and 0.08 m, and 0.14 and 0.08 m, from their goals."""
+    reaches some goals. Two seeds, because about one seed in ten arrives late on every annealed
+    design: on design v15, annealed over 8M, seeds 76 and 78 were still 0.37 and 0.69 m from
+    their goals at 3M (docs/results/quadrotor.md)."""
     design = quadrotor.learning_design()
     config = dataclasses.replace(
         design,

@@ -8,10 +8,11 @@ random formulas over the whole language, and random unparenthesised texts (prece
 from __future__ import annotations
 
 import logging
+import traceback
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import stlreward as sr
@@ -31,7 +32,15 @@ def rtamt_robustness(spec_text: str, trace: dict[str, np.ndarray]) -> np.ndarray
     length = len(next(iter(trace.values())))
     dataset = {"time": list(range(length))}
     dataset.update({name: list(map(float, values)) for name, values in trace.items()})
-    out = np.array([value for _, value in spec.evaluate(dataset)], dtype=float)
+    try:
+        out = np.array([value for _, value in spec.evaluate(dataset)], dtype=float)
+    except IndexError as error:
+        # rtamt 0.4.10's unbounded until indexes past the output of its right operand when
+        # that is a bounded future operator reaching beyond the trace (e.g. "a until
+        # eventually[0:2] a" on 2 samples): no value to compare there; any other crash is news.
+        if traceback.extract_tb(error.__traceback__)[-1].name != "visitUntil":
+            raise
+        assume(False)
     # rtamt's iff/xor of two equal infinities is inf - inf = NaN (stlreward: 0), which its
     # Python min/max then spread depending on operand order: no value to compare there.
     if any(np.isnan(v).any() for v in spec.ast.offline_results.values()):
@@ -130,6 +139,10 @@ def flat_specs(draw: st.DrawFn) -> str:
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(spec=flat_specs(), trace=traces(min_length=2))
+@example(  # rtamt crashes on it (see rtamt_robustness): found by this test in CI
+    spec="a and a until eventually[0:2] a",
+    trace={name: np.array([-2.0, -2.0]) for name in SIGNAL_NAMES},
+)
 def test_unparenthesised_specs_mean_what_rtamt_reads(spec: str, trace: dict) -> None:
     """Precedence and associativity of every operator, against rtamt's own parser."""
     assert_same(sr.robustness(spec, trace), rtamt_robustness(spec, trace))
