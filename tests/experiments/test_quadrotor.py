@@ -31,6 +31,7 @@ from stlreward.learners.ppo import PPOAgent
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
 CONFIGS = Path(__file__).parents[2] / "examples" / "configs"
+RESULTS = Path(__file__).parents[2] / "docs" / "results"
 
 
 class ConstantController:
@@ -178,10 +179,15 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
         from_mapping(QuadrotorConfig, data)
 
 
-def test_the_design_config_file_is_the_learning_design() -> None:
-    """``quadrotor_v15.toml``, the run of the results page, writes out LEARNING_DESIGN (with
-    its budget and model selection, which are not part of the design)."""
-    written = load_config(QuadrotorConfig, CONFIGS / "quadrotor_v15.toml")
+@pytest.mark.parametrize(
+    "path",
+    [CONFIGS / "quadrotor_v15.toml", RESULTS / "quadrotor-config.json"],
+    ids=["toml", "results-json"],
+)
+def test_the_design_config_file_is_the_learning_design(path: Path) -> None:
+    """``quadrotor_v15.toml`` writes out LEARNING_DESIGN (with its budget and model selection,
+    which are not part of the design), and the results page's resolved config is its run."""
+    written = load_config(QuadrotorConfig, path)
     design = quadrotor.learning_design()
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)
