@@ -22,6 +22,7 @@ __all__ = [
     "EnvError",
     "UsageError",
     "CallOrderError",
+    "SerializationError",
     "DependencyNotInstalled",
 ]
 
@@ -94,6 +95,11 @@ class UsageError(STLError, TypeError):
 class CallOrderError(STLError, RuntimeError):
     """Methods were called out of the order they need (e.g. a rollout buffer's steps added
     without being recorded, because its callback is missing)."""
+
+
+class SerializationError(STLError, TypeError):
+    """An object the package must store (a signal map's function, an algebra, a shaper) cannot
+    be pickled even by value; the message names the object and what in it is not picklable."""
 
 
 class DependencyNotInstalled(STLError, ImportError):

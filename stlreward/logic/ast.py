@@ -191,6 +191,49 @@ class Node:
                     return False
         return True
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Pickle's own walk recurses once per level, so a formula of a few hundred conjuncts
+        # would exceed the recursion limit: pickle the nodes as a flat list instead.
+        return _rebuilt, (_flattened(self),)
+
+
+class _Ref(int):
+    """A field that is the node at this index of a flattened formula (see :func:`_flattened`)."""
+
+    __slots__ = ()
+
+
+def _flattened(root: Node) -> list[tuple[type[Node], tuple[Any, ...]]]:
+    """Every node of ``root`` once, children first, each child field replaced by its index."""
+    index: dict[int, int] = {}
+    out: list[tuple[type[Node], tuple[Any, ...]]] = []
+    stack = [root]
+    while stack:
+        node = stack[-1]
+        if id(node) in index:
+            stack.pop()
+            continue
+        pending = [c for c in node._child_nodes() if id(c) not in index]
+        if pending:
+            stack.extend(pending)
+            continue
+        stack.pop()
+        fields = tuple(
+            _Ref(index[id(value)]) if isinstance(value, Node) else value
+            for value in node._fields()
+        )
+        index[id(node)] = len(out)
+        out.append((type(node), fields))
+    return out
+
+
+def _rebuilt(flat: list[tuple[type[Node], tuple[Any, ...]]]) -> Node:
+    """The formula of :func:`_flattened`'s list (its last entry is the root)."""
+    nodes: list[Node] = []
+    for kind, fields in flat:
+        nodes.append(kind(*(nodes[f] if type(f) is _Ref else f for f in fields)))
+    return nodes[-1]
+
 
 def _render(root: Node) -> str:
     """The text of ``root``, built bottom-up with an explicit stack (no recursion)."""

@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from stlreward.errors import SemanticsError
 from stlreward.logic import Formula
+from stlreward.semantics.serial import by_value
 from stlreward.semantics._windows import (
     Array,
     Elements,
@@ -232,6 +233,11 @@ class _Checked:
 
     def __init__(self, op: Callable[..., Array], label: str, algebra: str) -> None:
         self.op, self.label, self.algebra = op, label, algebra
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # The user's operator by value: the docs' algebras are lambdas.
+        op = by_value(self.op, f"algebra {self.algebra!r}'s {self.label}")
+        return _Checked, (op, self.label, self.algebra)
 
     def __call__(self, *args: Any) -> Array:
         arrays = [arg for arg in args if not isinstance(arg, bool)]  # predicate's `strict`

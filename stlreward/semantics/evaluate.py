@@ -128,6 +128,10 @@ class Plan:
         result: Array = self._run(signals)[-1]
         return result
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Its steps are closures: a plan pickles as what it was compiled from.
+        return compile_formula, (self.formula, self.algebra, self.dt)
+
     def _run(self, signals: Mapping[str, ArrayLike]) -> Registers:
         """Every register after one evaluation: the root's value last, each sub-formula's at
         its slot (before the algebra's readout)."""

@@ -114,7 +114,8 @@ class History:
 
     Args:
         n_envs: sub-environments.
-        memory: samples kept per sub-environment (None: whole episodes, the rings grow).
+        memory: samples kept per sub-environment (None: whole episodes). The rings start small
+            and grow to what is written, up to ``memory`` (or the episode) plus a batch.
         payloads: keep the caller's payloads too (a reader of samples only does without).
 
     Attributes:
@@ -127,7 +128,9 @@ class History:
     def __init__(self, n_envs: int, memory: int | None, *, payloads: bool = True) -> None:
         self.n_envs = n_envs
         self.memory = memory
-        self.capacity = _GROWABLE_START if memory is None else memory
+        # Sized by what is used: a ring grows (doubling) to what its windows reach, so a
+        # memory of 10**9 steps costs only the samples written.
+        self.capacity = _GROWABLE_START if memory is None else min(memory, _GROWABLE_START)
         self.samples: dict[str, FloatArray] = {}
         self.payloads: NDArray[Any] | None = (
             np.empty((n_envs, self.capacity), dtype=object) if payloads else None
@@ -159,7 +162,8 @@ class History:
         added = steps[-1] + 1
         # Windows ending at a batch's first cells reach back `memory` samples, and those of a
         # whole-episode reward back to the episode's start: keep them from being overwritten.
-        reach = self.length if self.memory is None else np.full(self.n_envs, self.memory)
+        # (No window reaches before the first sample written.)
+        reach = self.length if self.memory is None else np.minimum(self.memory, self.count)
         needed = int((np.maximum(reach, self.open) + added).max())
         while needed > self.capacity:
             self._grow()

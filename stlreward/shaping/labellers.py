@@ -29,7 +29,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from stlreward.errors import ShapingError
+from stlreward.errors import ShapingError, STLError
 from stlreward.shaping._history import Batch, Labels, by_length
 from stlreward.shaping.protocol import Labeller
 
@@ -59,7 +59,38 @@ class Slices:
     def _whole(self, batch: Batch, cells: NDArray[np.intp], counts: NDArray[np.intp]) -> Labels:
         """The ``counts`` steps ending at each cell, rewarded from one window of exactly them."""
         for count, group in by_length(cells, counts):
-            yield group, self.rewards(batch.window(group, count)), count - 1
+            yield group, self.rewarded(batch.window(group, count), group.size, count), count - 1
+
+    def rewarded(
+        self, window: Mapping[str, NDArray[np.float64]], n: int, c: int
+    ) -> NDArray[np.float64]:
+        """The rewards function's ``(n, c)`` rewards of ``window``, checked where they return
+        (the recorder checks finiteness, and names the step).
+
+        Raises:
+            ShapingError: the function raised, or returned anything but a real array of shape
+                ``(n, c)``.
+        """
+        try:
+            out = self.rewards(window)
+        except STLError:
+            raise
+        except Exception as error:  # the user's function, named
+            raise ShapingError(
+                f"{_name(self.rewards)} raised {type(error).__name__}: {error} on {n} partial "
+                f"signals of {c} steps"
+            ) from error
+        if type(out) is np.ndarray and out.shape == (n, c) and out.dtype.kind == "f":
+            return out
+        if isinstance(out, np.ndarray) and out.shape == (n, c) and out.dtype.kind in "iu":
+            return out.astype(np.float64)
+        what = f"shape {out.shape}, dtype {out.dtype}" if isinstance(out, np.ndarray) else (
+            f"a {type(out).__name__}"
+        )
+        raise ShapingError(
+            f"{_name(self.rewards)} returned {what} for {n} partial signals of {c} steps; "
+            f"expected a float array of shape ({n}, {c}), one reward per step"
+        )
 
 
 class Sliding(Slices):
@@ -71,10 +102,18 @@ class Sliding(Slices):
         full = np.flatnonzero(~batch.ended & (batch.run >= self.length - 1))
         if full.size:
             window = batch.window(full, self.length)
-            yield full, self.rewards(window)[:, :1], self.length - 1
+            yield full, self.rewarded(window, full.size, self.length)[:, :1], self.length - 1
         # ... or is cut short by the episode's end, which completes every open step.
         ending = np.flatnonzero(batch.ended)
         yield from self._whole(batch, ending, np.minimum(batch.run[ending], self.length - 1) + 1)
+
+
+def _name(function: object) -> str:
+    owner = getattr(function, "__self__", None)
+    name = getattr(function, "__qualname__", None) or type(function).__name__
+    return f"the rewards function {name} of {owner!r}" if owner is not None else (
+        f"the rewards function {name}"
+    )
 
 
 def slice_labeller(rewards: PartialRewards, partial_length: int | None, sliding: bool) -> Labeller:

@@ -41,6 +41,7 @@ Example:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
@@ -48,7 +49,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import ShapingError, SignalShapeError, SignalValueError, UsageError
+from stlreward.errors import (
+    ShapingError,
+    SignalShapeError,
+    SignalValueError,
+    STLError,
+    UsageError,
+)
+from stlreward.semantics.serial import by_value
 from stlreward.shaping._history import Batch, History
 from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.protocol import Labeller, Shaper
@@ -163,22 +171,27 @@ class PartialSignalRecorder:
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ShapingError(f"num_envs must be a positive integer, received {num_envs!r}")
-        if not isinstance(shaper, Shaper):
-            raise UsageError(
-                "shaper must have the members of stlreward.shaping.Shaper (signals, "
-                "vector_signals, needs_env_rewards, labeller, resolve_terminal_reward), "
-                f"received {type(shaper).__name__}"
-            )
+        check_shaper(shaper)
+        if not isinstance(sliding, bool | np.bool_):
+            raise ShapingError(f"sliding must be True or False, received {sliding!r}")
+        check_normalizer(normalize, int(num_envs))
         self.shaper = shaper
-        self.labeller: Labeller = shaper.labeller(partial_length, sliding)
+        self.labeller: Labeller = shaper.labeller(partial_length, bool(sliding))
         self.signal_map = SignalMap({} if signal_map is None else signal_map)
         self.statistics = statistics
         self.num_envs = int(num_envs)
         self.partial_length = partial_length
-        self.sliding = sliding
+        self.sliding = bool(sliding)
         self.normalize = normalize
-        self.terminal_reward = shaper.resolve_terminal_reward()
+        self.terminal_reward = _checked_terminal_reward(shaper)
         self.reset()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The user's objects go through the one serialiser (lambdas and closures by value).
+        state = self.__dict__.copy()
+        for name in ("shaper", "labeller", "normalize", "_statistics"):
+            state[name] = by_value(state[name], _PICKLED[name])
+        return state
 
     @property
     def statistics(self) -> RewardStatistics | None:
@@ -334,7 +347,7 @@ class PartialSignalRecorder:
                 episode), for a stream that jumps (e.g. an environment reset outside the loop).
         """
         history = self._history
-        chosen = np.arange(self.num_envs) if envs is None else np.asarray(envs, dtype=np.intp)
+        chosen = np.arange(self.num_envs) if envs is None else self._env_indices(envs)
         cut = chosen[history.open[chosen] > 0]  # none but with a labeller that waits
         delivery = self.delivered(history.cut(cut)) if cut.size else self._normalized(_EMPTY)
         if end_episodes:
@@ -342,6 +355,20 @@ class PartialSignalRecorder:
             if self.statistics is not None:
                 self.statistics.abandon(chosen)
         return delivery
+
+    def _env_indices(self, envs: ArrayLike) -> NDArray[np.intp]:
+        try:
+            chosen = np.asarray(envs, dtype=np.intp).reshape(-1)
+        except (TypeError, ValueError, OverflowError):
+            raise ShapingError(
+                f"envs must be sub-environment indices, received {envs!r}"
+            ) from None
+        if np.isscalar(envs) or ((chosen < 0) | (chosen >= self.num_envs)).any():
+            raise ShapingError(
+                f"envs must be a sequence of sub-environment indices in 0 … {self.num_envs - 1} "
+                f"(num_envs={self.num_envs}), received {envs!r}"
+            )
+        return chosen
 
     def _extend(
         self,
@@ -402,20 +429,43 @@ class PartialSignalRecorder:
         """The steps the labeller completes at ``batch`` (in its history's sub-environment
         indices), no longer counted as open there."""
         history = batch.history
-        parts = [
-            self._part(batch, cells, rewards, back)
-            for cells, rewards, back in self.labeller.label(batch)
-        ]
+        try:
+            parts = [
+                self._part(batch, cells, rewards, back)
+                for cells, rewards, back in self.labeller.label(batch)
+            ]
+        except STLError:
+            raise
+        except Exception as error:  # the user's labeller, named with its shaper
+            raise ShapingError(
+                f"{self._who()}: label() raised {type(error).__name__}: {error}"
+            ) from error
         for part in parts:
             history.open -= np.bincount(part.envs, minlength=history.n_envs)
+        if parts and history.open.min() < 0:
+            env = int(np.argmin(history.open))
+            raise ShapingError(
+                f"{self._who()}: label() rewarded steps of sub-environment {env} that were "
+                "already rewarded or never recorded (each step is rewarded once)"
+            )
         return joined(parts)
+
+    def _who(self) -> str:
+        return f"shaper {self.shaper!r} (labeller {type(self.labeller).__name__})"
 
     def _normalized(self, delivery: Delivery) -> Delivery:
         if self.normalize is not None and len(delivery):
             rewards = self.normalize(
                 delivery.envs, delivery.rewards, delivery.terminated | delivery.truncated
             )
-            delivery = replace(delivery, rewards=np.asarray(rewards, dtype=np.float64))
+            if not (
+                isinstance(rewards, np.ndarray)
+                and rewards.shape == delivery.rewards.shape
+                and rewards.dtype.kind == "f"
+                and math.isfinite(rewards.sum())
+            ):
+                _refuse_rewards(f"normaliser {self.normalize!r}", "its call", rewards, delivery)
+            delivery = replace(delivery, rewards=rewards.astype(np.float64, copy=False))
         if self.statistics is not None:  # what the learner receives
             self.statistics.deliver(delivery.rewards, delivery.envs)
         return delivery
@@ -426,6 +476,19 @@ class PartialSignalRecorder:
         """The steps ``back`` … ``back - c + 1`` before each cell, with their rewards."""
         history = batch.history
         assert history.payloads is not None  # the recorder's history keeps them
+        # The user's labeller returns here: one check of kind, shape and finiteness (a sum is
+        # finite iff every entry is, unless it overflowed, which the exact check clears).
+        if not (
+            type(rewards) is np.ndarray
+            and rewards.ndim == 2
+            and rewards.dtype.kind == "f"
+            and type(cells) is np.ndarray
+            and cells.ndim == 1
+            and rewards.shape[0] == cells.shape[0]
+            and 1 <= rewards.shape[1] <= back + 1
+            and (math.isfinite(rewards.sum()) or np.isfinite(rewards).all())
+        ):
+            self._refuse_label(batch, cells, rewards, back)
         envs = batch.env[cells]
         count = rewards.shape[1]
         cols = (batch.column[cells][:, None] - back + np.arange(count)) % history.capacity
@@ -444,6 +507,54 @@ class PartialSignalRecorder:
             flags[0].ravel(),
             flags[1].ravel(),
         )
+
+    def _refuse_label(self, batch: Batch, cells: Any, rewards: Any, back: Any) -> None:
+        """Raise the error that names what is wrong with one ``(cells, rewards, back)``."""
+        who = self._who()
+        if not isinstance(cells, np.ndarray) or cells.ndim != 1 or cells.dtype.kind not in "iu":
+            raise ShapingError(
+                f"{who}: label() yielded cells {cells!r}; expected a 1-d integer array of cells"
+            )
+        if not isinstance(back, int | np.integer) or isinstance(back, bool) or back < 0:
+            raise ShapingError(f"{who}: label() yielded back={back!r}; expected an integer >= 0")
+        where = ""
+        if cells.size and cells.max() < batch.env.size:
+            env = int(batch.env[cells[0]])
+            step = self._step_of(batch, int(cells[0]))
+            where = f" (first cell: step {step} of sub-environment {env})"
+        shape = np.shape(rewards)
+        if not isinstance(rewards, np.ndarray) or rewards.dtype.kind not in "fiu":
+            kind = type(rewards).__name__
+            if isinstance(rewards, np.ndarray):
+                kind = f"an array of {rewards.dtype}"
+            raise ShapingError(
+                f"{who}: label() yielded rewards of type {kind}{where}; expected a float array "
+                f"of shape (cells, c) = ({cells.size}, c)"
+            )
+        if len(shape) != 2 or shape[0] != cells.size or not 1 <= shape[1] <= back + 1:
+            raise ShapingError(
+                f"{who}: label() yielded rewards of shape {shape} for {cells.size} cells and "
+                f"back={back}{where}; expected ({cells.size}, c) with 1 <= c <= back + 1"
+            )
+        if rewards.dtype.kind != "f":
+            raise ShapingError(
+                f"{who}: label() yielded rewards of dtype {rewards.dtype}{where}; expected floats"
+            )
+        row, col = (int(i) for i in np.argwhere(~np.isfinite(rewards))[0])
+        env = int(batch.env[cells[row]])
+        step = self._step_of(batch, int(cells[row])) - back + col
+        raise ShapingError(
+            f"{who}: label() gave step {step} of sub-environment {env} the reward "
+            f"{rewards[row, col]}; rewards handed to a learner must be finite (steps counted "
+            "per sub-environment from the recorder's start)"
+        )
+
+    def _step_of(self, batch: Batch, cell: int) -> int:
+        """The step number of a cell's own step, per sub-environment from the start."""
+        history = batch.history
+        env = int(batch.env[cell])
+        behind = int((history.count[env] - 1 - batch.column[cell]) % history.capacity)
+        return int(self._steps[env]) - 1 - behind
 
     def _signals(
         self, obs: ArrayLike | Mapping[str, ArrayLike], infos: Any, lead: tuple[int, ...]
@@ -493,6 +604,92 @@ class PartialSignalRecorder:
         raise ShapingError(
             f"{name} needs one entry per sub-environment (num_envs={self.num_envs}) and step, "
             f"shape {shape}; received shape {np.shape(value)}"
+        )
+
+
+_SHAPER_MEMBERS = ("signals", "vector_signals", "needs_env_rewards", "labeller")
+_PICKLED = {
+    "shaper": "the shaper",
+    "labeller": "the shaper's labeller",
+    "normalize": "the normaliser",
+    "_statistics": "the statistics",
+}
+
+
+def check_shaper(shaper: object) -> None:
+    """Refuse an object without the :class:`~stlreward.shaping.Shaper` members.
+
+    Raises:
+        UsageError: naming the members it lacks.
+    """
+    members = (*_SHAPER_MEMBERS, "resolve_terminal_reward")
+    missing = [name for name in members if not hasattr(shaper, name)]
+    if missing:
+        raise UsageError(
+            f"shaper must have the members of stlreward.shaping.Shaper ({', '.join(members)}); "
+            f"received {type(shaper).__name__}, which lacks {', '.join(missing)}"
+        )
+    for name in ("labeller", "resolve_terminal_reward"):
+        if not callable(getattr(shaper, name)):
+            raise UsageError(f"shaper {type(shaper).__name__}: {name} must be a method")
+
+
+def check_normalizer(normalize: object, num_envs: int) -> None:
+    """Refuse a normaliser that is not callable, or one sized for other sub-environments.
+
+    Raises:
+        ShapingError: naming the option and what it received.
+    """
+    if normalize is None:
+        return
+    if not callable(normalize):
+        raise ShapingError(
+            "normalize must be a reward normaliser (e.g. ReturnStdRewards(num_envs, gamma)) "
+            f"or None, received {normalize!r}"
+        )
+    sized = getattr(normalize, "num_envs", None)
+    if sized is not None and sized != num_envs:
+        raise ShapingError(
+            f"normalize {normalize!r} keeps statistics of {sized} sub-environments, but the "
+            f"recorder has num_envs={num_envs}"
+        )
+
+
+def _checked_terminal_reward(shaper: Shaper) -> float | None:
+    value = shaper.resolve_terminal_reward()
+    if value is None:
+        return None
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(float(value))
+    ):
+        raise ShapingError(
+            f"shaper {shaper!r}: resolve_terminal_reward() returned {value!r}; expected None "
+            "or a finite number"
+        )
+    return float(value)
+
+
+def _refuse_rewards(who: str, call: str, rewards: Any, delivery: Delivery) -> None:
+    """Raise the error that names what is wrong with a normaliser's rewards."""
+    expected = delivery.rewards.shape
+    if not isinstance(rewards, np.ndarray) or rewards.dtype.kind not in "fiu":
+        raise ShapingError(
+            f"{who}: {call} returned {type(rewards).__name__}; expected a float array of "
+            f"shape {expected}"
+        )
+    if rewards.shape != expected:
+        raise ShapingError(
+            f"{who}: {call} returned shape {rewards.shape}; expected {expected}, one reward per "
+            "delivered step"
+        )
+    bad = np.flatnonzero(~np.isfinite(rewards))
+    if bad.size:
+        i = int(bad[0])
+        raise ShapingError(
+            f"{who}: {call} returned {rewards[i]} for a step of sub-environment "
+            f"{int(delivery.envs[i])}; rewards handed to a learner must be finite"
         )
 
 

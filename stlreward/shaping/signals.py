@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import MissingSignalError, SignalError, SignalShapeError, SignalValueError
+from stlreward.semantics.serial import by_value
 
 __all__ = ["SignalMap", "SignalSource"]
 
@@ -67,8 +68,9 @@ class SignalMap:
         SignalError: a name is not an identifier or a source is none of the above.
 
     Note:
-        A signal map pickles its functions with ``cloudpickle`` when it is installed (it comes
-        with Stable-Baselines3), so lambdas survive ``save_replay_buffer``/``load_replay_buffer``.
+        A signal map pickles its functions by value (:mod:`stlreward.semantics.serial`, with
+        ``cloudpickle``, which comes with Stable-Baselines3), so lambdas survive
+        ``save_replay_buffer``/``load_replay_buffer``.
 
     Example:
         >>> import numpy as np
@@ -164,7 +166,13 @@ class SignalMap:
         return f"SignalMap({self.sources!r})"
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"sources": {name: _frozen(source) for name, source in self.sources.items()}}
+        sources = {
+            name: by_value(source, f"the signal map's function for {name!r}")
+            if callable(source)
+            else source
+            for name, source in self.sources.items()
+        }
+        return {"sources": sources}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.sources = {name: _thawed(source) for name, source in state["sources"].items()}
@@ -232,20 +240,10 @@ def _read(name: str, source: SignalSource, observations: Observations) -> NDArra
 
 
 class _Frozen:
-    """A function pickled by value (cloudpickle), so that lambdas and closures pickle."""
+    """A function pickled by value, as files written by earlier versions hold them."""
 
     def __init__(self, payload: bytes) -> None:
         self.payload = payload
-
-
-def _frozen(source: SignalSource) -> Any:
-    if not callable(source):
-        return source
-    try:
-        import cloudpickle  # type: ignore[import-untyped]
-    except ImportError:  # plain pickle: functions by reference only
-        return source
-    return _Frozen(cloudpickle.dumps(source))
 
 
 def _thawed(source: Any) -> SignalSource:

@@ -41,7 +41,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
-from stlreward.errors import CallOrderError, ShapingError, UsageError
+from stlreward.errors import CallOrderError, SerializationError, ShapingError, UsageError
 from stlreward.shaping import PartialSignalRecorder, Shaper, SignalMap, SignalSource
 from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.recorder import Delivery
@@ -441,11 +441,16 @@ def _check_picklable(recorder: PartialSignalRecorder) -> None:
     """Refuse now what ``save_replay_buffer`` would fail on half-way through its file."""
     try:
         pickle.dumps(recorder)
+    except SerializationError as error:  # names the object that does not pickle
+        raise ShapingError(
+            f"{error}, so save_replay_buffer() would fail (functions, algebras and shapers are "
+            "stored by value, lambdas and closures included, but not what they hold that no "
+            "pickle stores, such as open files or locks)"
+        ) from None
     except Exception as error:  # pickle raises PicklingError, TypeError, AttributeError, ...
         raise ShapingError(
-            f"the shaper or signal map cannot be pickled ({type(error).__name__}: {error}), so "
-            "save_replay_buffer() would fail; use functions that pickle (cloudpickle stores "
-            "lambdas and closures, but not the objects they hold, such as open files or locks)"
+            f"the recorder cannot be pickled ({type(error).__name__}: {error}), so "
+            "save_replay_buffer() would fail"
         ) from None
 
 
