@@ -557,7 +557,8 @@ class Interval:
     """A time interval ``[lo, hi]`` in time units; ``hi`` may be ``inf``.
 
     With sampling period ``dt`` the interval covers steps ``round(lo/dt) … round(hi/dt)``:
-    ahead of t for the future operators, back from t for the past ones.
+    ahead of t for the future operators, back from t for the past ones (the rounding rule is
+    :meth:`steps`'s).
     """
 
     lo: float = 0.0
@@ -604,9 +605,17 @@ class Interval:
         return self.lo == 0 and math.isinf(self.hi)
 
     def steps(self, dt: float) -> tuple[int, int | None]:
-        """The interval in steps of ``dt``: ``(lo, hi)`` with ``hi`` None when unbounded."""
-        lo = round(self.lo / dt)
-        hi = None if math.isinf(self.hi) else round(self.hi / dt)
+        """The interval in steps of ``dt``: ``(lo, hi)`` with ``hi`` None when unbounded.
+
+        The rule: a bound b is ``round(b / dt)`` steps, where ``b / dt`` must be within 10⁻⁶ of
+        that whole number, and a bound above 0 is at least one step (so ``[0:2]`` at dt = 10⁹
+        is refused, not read as ``[0:0]``). Steps past 2⁵³ (beyond any trace) count as 2⁵³.
+
+        Raises:
+            IntervalError: a bound is not a whole number of sampling periods.
+        """
+        lo = _bound_steps(self.lo, dt)
+        hi = None if math.isinf(self.hi) else _bound_steps(self.hi, dt)
         return lo, hi
 
     def __str__(self) -> str:
@@ -617,6 +626,23 @@ class Interval:
 
 
 Interval.UNBOUNDED = Interval()
+
+# Steps beyond any trace: every kernel treats a bound past the trace alike, and 2**53 keeps
+# their index arithmetic within int64 (a bound of 1e20 steps would not be).
+_MAX_STEPS = 2**53
+
+
+def _bound_steps(bound: float, dt: float) -> int:
+    steps = bound / dt
+    if steps > _MAX_STEPS:  # also an overflow to inf (1e20 / 1e-300)
+        return _MAX_STEPS
+    whole = round(steps)
+    if abs(steps - whole) > 1e-6 or (whole == 0 and bound > 0):
+        raise IntervalError(
+            f"interval bound {bound:g} is not a whole number of sampling periods "
+            f"(dt={dt:g} gives {steps:g} steps)"
+        )
+    return whole
 
 
 @dataclass(frozen=True, slots=True, repr=False, eq=False)

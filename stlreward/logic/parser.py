@@ -385,12 +385,16 @@ class _Parser:
         if self.peek.text != "[":
             return Interval.UNBOUNDED
         start = self.advance()
-        lo = self.bound(allow_inf=False)
+        lo, lo_unit = self.bound(allow_inf=False)
         if self.peek.text not in (":", ","):
             self.fail(f"expected ':' or ',' between interval bounds, found {_describe(self.peek)}")
         self.advance()
-        hi = self.bound(allow_inf=True)
+        hi, hi_unit = self.bound(allow_inf=True)
         self.expect("]", "to close the interval")
+        # rtamt's rule: a bound without a unit takes the other bound's (`[1:2000ms]` is 1 ms to
+        # 2000 ms); with none, bounds are in the spec's time unit (dt's).
+        lo /= _TIME_UNITS[lo_unit or hi_unit or "s"]
+        hi /= _TIME_UNITS[hi_unit or lo_unit or "s"]
         try:
             return Interval(lo, hi)
         except IntervalError as error:
@@ -399,21 +403,22 @@ class _Parser:
                 f"{error} (column {start.column})\n  {self.text}\n  {caret}"
             ) from None
 
-    def bound(self, *, allow_inf: bool) -> float:
+    def bound(self, *, allow_inf: bool) -> tuple[float, str | None]:
+        """A bound's number and its time unit (None where it has none)."""
         sign = 1.0
         if self.peek.text == "-":
             self.advance()
             sign = -1.0
         token = self.advance()
         if token.kind == "name" and token.text == "inf" and allow_inf:
-            return sign * math.inf
+            return sign * math.inf, None
         if token.kind != "number":
             what = "a number or 'inf'" if allow_inf else "a number"
             self.fail(f"expected {what} as an interval bound, found {_describe(token)}", token)
         value = sign * token.value
         if self.peek.kind == "name" and self.peek.text in _TIME_UNITS:
-            value /= _TIME_UNITS[self.advance().text]
-        return value
+            return value, self.advance().text
+        return value, None
 
     # -- type checks ---------------------------------------------------------------------------
     def as_formula(self, node: Node, token: _Token) -> Formula:

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from stlreward.errors import MissingSignalError, SignalShapeError, SignalValueError
 
-__all__ = ["prepare_signals"]
+__all__ = ["as_real", "prepare_signals"]
 
 _FLOAT64 = np.dtype(np.float64)
 
@@ -41,7 +41,7 @@ def prepare_signals(
         if type(value) is np.ndarray and value.dtype is _FLOAT64:
             array = value
         else:
-            array = _as_float_array(name, value)
+            array = as_real(name, value)
         vector = name in vectors
         base = array.shape[:-1] if vector else array.shape
         if not base or not base[-1]:
@@ -68,19 +68,32 @@ def _missing(signals: Mapping[str, ArrayLike], names: tuple[str, ...]) -> str:
 def _shape_without_signals(signals: Mapping[str, ArrayLike]) -> tuple[int, ...]:
     """A formula over constants only (``1 < 2``) takes its trace shape from any signal given."""
     for name in signals.keys():
-        return _base_shape(str(name), _as_float_array(str(name), signals[name]), vector=False)
+        return _base_shape(str(name), as_real(str(name), signals[name]), vector=False)
     raise SignalShapeError(
         "the formula reads no signal, so its trace length is unknown: give at least one signal"
     )
 
 
-def _as_float_array(name: str, value: ArrayLike) -> np.ndarray[Any, np.dtype[np.float64]]:
-    if np.iscomplexobj(value):  # NumPy would drop the imaginary part with only a warning
-        raise SignalValueError(f"signal {name!r} is complex; signals must be real")
+def as_real(name: str, value: ArrayLike) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """Signal ``name``'s samples as float64.
+
+    Raises:
+        SignalValueError: they are complex (NumPy would drop the imaginary part with only a
+            warning), not numbers, or a ragged nesting of lists.
+    """
     try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise SignalValueError(f"signal {name!r} is not numeric: {error}") from None
+        array = np.asarray(value)
+        if np.iscomplexobj(array):
+            raise SignalValueError(f"signal {name!r} is complex; signals must be real")
+        return np.asarray(array, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as error:
+        if isinstance(error, SignalValueError):
+            raise
+        raise SignalValueError(
+            f"signal {name!r} is not numeric (an array of numbers; not a ragged nesting of "
+            f"lists, text or objects): {error}"
+        ) from None
+
 
 
 def _base_shape(name: str, array: np.ndarray[Any, Any], vector: bool) -> tuple[int, ...]:

@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
@@ -181,9 +182,10 @@ def compile_formula(
         SemanticsError: unknown semantics, or an operator the semantics does not define.
     """
     # Checked before the cache: dt=True would otherwise hit the entry of dt=1 (True == 1).
+    # NumPy's scalars are numbers too (numbers.Real covers np.float32, np.int64, ...).
     if (
-        isinstance(dt, bool)
-        or not isinstance(dt, int | float)
+        isinstance(dt, bool | np.bool_)
+        or not isinstance(dt, numbers.Real)
         or not (math.isfinite(dt) and dt > 0)
     ):
         raise FormulaError(f"dt must be a positive, finite number, received {dt!r}")
@@ -202,15 +204,15 @@ def _compile_cached(formula: Formula | str, semantics: str | Algebra, dt: float)
 
 
 def _steps_of(interval: Interval, dt: float, node: Formula) -> tuple[int, int | None]:
-    for bound in (interval.lo, interval.hi):
-        if math.isfinite(bound):
-            steps = bound / dt
-            if abs(steps - round(steps)) > 1e-6:
-                raise IntervalError(
-                    f"interval bound {bound:g} in '{node}' is not a whole number of sampling "
-                    f"periods (dt={dt:g} gives {steps:g} steps)"
-                )
-    return interval.steps(dt)
+    """The interval in steps, by the rule of :meth:`~stlreward.logic.Interval.steps`.
+
+    Raises:
+        IntervalError: a bound is not a whole number of sampling periods.
+    """
+    try:
+        return interval.steps(dt)
+    except IntervalError as error:
+        raise IntervalError(f"{error}, in '{node}'") from None
 
 
 class _Compiler:
@@ -381,7 +383,6 @@ class _Compiler:
             "pow": np.float_power,
         }[node.op]
         vector = self.is_vector(node)
-        checked = node.op in ("/", "pow")
 
         def step(r: Registers) -> Any:
             try:
@@ -392,8 +393,9 @@ class _Compiler:
                     f"cannot combine the operands of '{node}': shapes "
                     f"{np.shape(r[a])} and {np.shape(r[b])} ({error})"
                 ) from None
-            if checked:
-                _check_finite(out, node, vector)
+            # Finite operands give a non-finite result only by overflow (or / and pow's
+            # domain): refused alike for every operator.
+            _check_finite(out, node, vector)
             return out
 
         return step

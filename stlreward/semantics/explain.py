@@ -33,14 +33,14 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import ItemsView, Iterator, KeysView, Mapping, ValuesView
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import FormulaError
+from stlreward.errors import FormulaError, STLError
 from stlreward.logic import And, Formula, Or, parse
 from stlreward.logic.traversal import walk
 from stlreward.semantics.algebra import Algebra
@@ -125,6 +125,33 @@ class Explanation:
             view.flags.writeable = False  # registers are shared between equal sub-formulas
             self._cache[slot] = view
         return self._cache[slot]
+
+    def __iter__(self) -> Iterator[str]:
+        """The texts of the distinct sub-formulas, in pre-order (the root first), as the keys
+        of a mapping: ``dict(explanation)`` is :meth:`traces`."""
+        return iter(self._by_text)
+
+    def __len__(self) -> int:
+        return len(self._by_text)
+
+    def __contains__(self, key: object) -> bool:
+        try:
+            self.subformula(key)  # type: ignore[arg-type]
+        except STLError:
+            return False
+        return True
+
+    def keys(self) -> KeysView[str]:
+        """The texts of the distinct sub-formulas (what iteration gives)."""
+        return self._by_text.keys()
+
+    def items(self) -> ItemsView[str, Array]:
+        """``(text, trace)`` of each distinct sub-formula: :meth:`traces`' items."""
+        return self.traces().items()
+
+    def values(self) -> ValuesView[Array]:
+        """The trace of each distinct sub-formula, in the order of :meth:`keys`."""
+        return self.traces().values()
 
     def subformula(self, key: Key) -> Formula:
         """The sub-formula ``key`` names.

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from stlreward.errors import FormulaError, MissingSignalError, ShapingError
 from stlreward.logic import Always, Eventually, Formula
 from stlreward.semantics import Algebra
+from stlreward.semantics._inputs import as_real
 from stlreward.shaping._compiled import SpecShaper
 from stlreward.shaping.labellers import slice_labeller
 from stlreward.shaping.protocol import Labeller
@@ -146,19 +147,21 @@ class BHNR(SpecShaper):
         Raises:
             ShapingError: ``length`` is not a positive integer.
             MissingSignalError: a signal the spec reads is not given.
+            SignalValueError: a signal is not real numbers (complex, text, ragged lists).
 
         Note:
             All windows of full length are one batched evaluation of shape
             ``(*batch, T - length + 1, length)``; the last ``length - 1`` steps, whose windows
             reach the end, share one more (their values at t only read ``x[t:]``).
         """
-        if isinstance(length, bool) or not isinstance(length, int) or length < 1:
+        if isinstance(length, bool) or not isinstance(length, int | np.integer) or length < 1:
             raise ShapingError(f"length must be a positive integer, received {length!r}")
+        length = int(length)
         arrays = {}
         for name in self.signals:
             if name not in signal:
                 raise MissingSignalError(f"the spec reads signal {name!r}, which was not given")
-            arrays[name] = np.asarray(signal[name], dtype=np.float64)
+            arrays[name] = as_real(name, signal[name])
         if not arrays:
             return self.rewards(signal)
         time_axis = {name: -2 if name in self.plan.vectors else -1 for name in arrays}

@@ -121,14 +121,27 @@ class ReturnStdRewards:
     def __init__(
         self, num_envs: int, gamma: float, epsilon: float = 1e-8, memory: float | None = None
     ) -> None:
-        if num_envs < 1 or not 0 <= gamma <= 1 or not epsilon > 0:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, int | np.integer)
+            or not all(isinstance(v, int | float | np.number) for v in (gamma, epsilon))
+            or num_envs < 1
+            or not 0 <= gamma <= 1
+            or not epsilon > 0
+        ):
             raise ShapingError(
                 f"need num_envs >= 1, 0 <= gamma <= 1, epsilon > 0; received {num_envs}, "
                 f"{gamma}, {epsilon}"
             )
-        if memory is not None and not (math.isfinite(memory) and memory >= 1):
+        if memory is not None and not (
+            isinstance(memory, int | float | np.number)
+            and not isinstance(memory, bool)
+            and math.isfinite(memory)
+            and memory >= 1
+        ):
             raise ShapingError(f"memory must be at least 1 step or None, received {memory!r}")
         self.gamma, self.epsilon, self.memory = float(gamma), float(epsilon), memory
+        self.num_envs = int(num_envs)
         self.returns = np.zeros(num_envs)
         self.count = np.full(num_envs, 1e-4)  # Gymnasium's prior: weight 1e-4 on N(0, 1)
         self.mean = np.zeros(num_envs)
@@ -144,6 +157,11 @@ class ReturnStdRewards:
         envs = np.asarray(envs, dtype=np.intp)
         rewards = np.asarray(rewards, dtype=np.float64)
         episode_ends = np.asarray(episode_ends, dtype=bool)
+        if envs.size and not 0 <= envs.min() <= envs.max() < self.num_envs:
+            raise ShapingError(
+                f"{self!r} keeps statistics of {self.num_envs} sub-environments, received "
+                f"rewards of sub-environment {int(envs.max())}"
+            )
         out = np.empty_like(rewards)
         for index in _by_occurrence(envs):
             env = envs[index]

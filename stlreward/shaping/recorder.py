@@ -56,6 +56,7 @@ from stlreward.errors import (
     STLError,
     UsageError,
 )
+from stlreward.semantics import Plan
 from stlreward.semantics.serial import by_value
 from stlreward.shaping._history import Batch, History
 from stlreward.shaping.normalize import RewardNormalizer
@@ -244,8 +245,22 @@ class PartialSignalRecorder:
         else:
             zeros = np.zeros((1, *shape))
         sources = self.signal_map.sources
-        names = [name for name in self._names if not callable(sources[name])]
-        self.check_ranks(self.signal_map(zeros, None, names), (1,))
+        # Every index of the map, read by the spec or not (a typo is a typo either way).
+        indexed = [name for name in sources if not callable(sources[name])]
+        read = self.signal_map(zeros, None, indexed)
+        self.check_ranks({name: read[name] for name in self._names if name in read}, (1,))
+        plan = getattr(self.shaper, "plan", None)
+        if isinstance(plan, Plan) and all(name in read for name in plan.signals):
+            # Vectors of different lengths, or a component past a vector's end, show in one
+            # evaluation on zeros (other errors of zeros, such as 1/x, are no shape's fault).
+            try:
+                plan({name: read[name][:, None] for name in plan.signals})
+            except SignalShapeError as error:
+                raise SignalShapeError(
+                    f"the signal map's indices do not fit the spec: {error}"
+                ) from None
+            except STLError:
+                pass
 
     def reset(self) -> None:
         """Forget every partial signal and episode history."""

@@ -231,12 +231,26 @@ def _read(name: str, source: SignalSource, observations: Observations) -> NDArra
     else:
         array, index = observations, source
         where = f"observation index {source!r}, outside an observation"
+    if isinstance(index, slice) and not _fits(index, array.shape[-1]):
+        raise SignalShapeError(
+            f"signal {name!r} reads {where} of shape {array.shape[-1:]} (a slice must lie "
+            "inside the observation: NumPy would clip it)"
+        )
     try:
         return array[..., index]
     except IndexError:
         raise SignalShapeError(
             f"signal {name!r} reads {where} of shape {array.shape[-1:]}"
         ) from None
+
+
+def _fits(index: slice, size: int) -> bool:
+    """Whether ``index`` selects at least one entry and its explicit bounds lie within ``size``
+    entries (NumPy clips ``obs[..., 2:6]`` of 4 entries to 2 without a word)."""
+    for bound in (index.start, index.stop):
+        if bound is not None and not -size <= bound <= size:
+            return False
+    return len(range(size)[index]) > 0
 
 
 class _Frozen:
