@@ -37,6 +37,7 @@ Example:
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple, Protocol
@@ -109,19 +110,58 @@ class DQNSettings:
     target_update_unit: Literal["steps", "episodes"] = "steps"
 
     def __post_init__(self) -> None:
-        positive = ("n_actions", "buffer_size", "batch_size", "train_freq", "target_update")
-        bad = [name for name in positive if getattr(self, name) < 1]
+        counts = ("n_actions", "buffer_size", "batch_size", "train_freq", "target_update")
+        numbers = (
+            "gamma",
+            "learning_rate",
+            "exploration_fraction",
+            "exploration_initial_eps",
+            "exploration_final_eps",
+            "max_grad_norm",
+        )
+        wrong = [
+            name
+            for name in (*counts, "learning_starts")
+            if isinstance(getattr(self, name), bool)
+            or not isinstance(getattr(self, name), int | np.integer)
+        ] + [name for name in numbers if not _real(getattr(self, name))]
+        if wrong:
+            values = ", ".join(f"{name}={getattr(self, name)!r}" for name in wrong)
+            raise LearnerError(f"DQN settings of the wrong type (numbers expected): {values}")
+        bad = [name for name in counts if getattr(self, name) < 1]
         if self.learning_starts < 0:
             bad.append("learning_starts")
         if not 0 < self.exploration_fraction <= 1:
             bad.append("exploration_fraction")
+        # NaN fails every comparison below, so it is out of range too.
+        if not 0 <= self.gamma <= 1:
+            bad.append("gamma")
+        if not 0 < self.learning_rate < math.inf:
+            bad.append("learning_rate")
+        for name in ("exploration_initial_eps", "exploration_final_eps"):
+            if not 0 <= getattr(self, name) <= 1:
+                bad.append(name)
+        if not 0 < self.max_grad_norm < math.inf:
+            bad.append("max_grad_norm")
         if self.loss not in ("mse", "huber"):
             bad.append("loss")
         if self.target_update_unit not in ("steps", "episodes"):
             bad.append("target_update_unit")
+        if not isinstance(self.double_q, bool):
+            bad.append("double_q")
+        if not all(isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in self.net_arch):
+            bad.append("net_arch")
         if bad:
             values = ", ".join(f"{name}={getattr(self, name)!r}" for name in bad)
-            raise LearnerError(f"DQN settings out of range: {values}")
+            raise LearnerError(
+                f"DQN settings out of range: {values} (gamma and the exploration rates lie in "
+                "[0, 1]; learning_rate and max_grad_norm are positive and finite; counts are "
+                "positive integers, learning_starts >= 0)"
+            )
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
 
 
 class Transition(NamedTuple):
@@ -207,6 +247,12 @@ class VectorDoubleDQN:
                 statistics=statistics,
             )
         )
+        if settings.buffer_size <= self.recorder.max_delay:
+            raise LearnerError(
+                f"buffer_size={settings.buffer_size} holds fewer steps per agent than a partial "
+                f"signal ({self.recorder.max_delay + 1}): no transition would ever be complete; "
+                "raise buffer_size"
+            )
         self._obs = envs.reset()
         agents, obs_dim = self._obs.shape
         sizes = [obs_dim, *settings.net_arch, settings.n_actions]

@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import os
 import pickle
 from collections.abc import Callable, Mapping, Sequence
@@ -181,6 +182,31 @@ class PPOSettings:
         }
         if bad:
             raise LearnerError(f"PPOSettings: {bad} must be positive integers")
+        optional = ("learning_rate_end", "clip_range_vf", "target_kl")
+        reals = ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef")
+        reals += ("max_grad_norm", "log_std_init", "adam_eps", *optional)
+        wrong = {
+            name: getattr(self, name)
+            for name in reals
+            if not (getattr(self, name) is None and name in optional)
+            and (
+                isinstance(getattr(self, name), bool)
+                or not isinstance(getattr(self, name), numbers.Real)
+                or not math.isfinite(getattr(self, name))
+            )
+        }
+        if wrong:
+            raise LearnerError(f"PPOSettings: {wrong} must be finite numbers")
+        if not (self.ent_coef >= 0 and self.vf_coef >= 0):
+            raise LearnerError(
+                f"PPOSettings: ent_coef and vf_coef must be >= 0, received {self.ent_coef} and "
+                f"{self.vf_coef}"
+            )
+        flags = ("normalize_advantage", "normalize_observations", "use_sde")
+        not_flags = {name: getattr(self, name) for name in flags}
+        not_flags = {name: v for name, v in not_flags.items() if not isinstance(v, bool)}
+        if not_flags:
+            raise LearnerError(f"PPOSettings: {not_flags} must be True or False")
         positive = {
             "learning_rate": self.learning_rate,
             "clip_range": self.clip_range,

@@ -219,8 +219,7 @@ def _flattened(root: Node) -> list[tuple[type[Node], tuple[Any, ...]]]:
             continue
         stack.pop()
         fields = tuple(
-            _Ref(index[id(value)]) if isinstance(value, Node) else value
-            for value in node._fields()
+            _Ref(index[id(value)]) if isinstance(value, Node) else value for value in node._fields()
         )
         index[id(node)] = len(out)
         out.append((type(node), fields))

@@ -95,7 +95,6 @@ def as_real(name: str, value: ArrayLike) -> np.ndarray[Any, np.dtype[np.float64]
         ) from None
 
 
-
 def _base_shape(name: str, array: np.ndarray[Any, Any], vector: bool) -> tuple[int, ...]:
     if vector:
         if array.ndim < 2:

@@ -43,7 +43,6 @@ from numpy.typing import NDArray
 
 from stlreward.errors import SemanticsError
 from stlreward.logic import Formula
-from stlreward.semantics.serial import by_value
 from stlreward.semantics._windows import (
     Array,
     Elements,
@@ -53,6 +52,7 @@ from stlreward.semantics._windows import (
     sliding_reduce,
     window_counts,
 )
+from stlreward.semantics.serial import by_value
 
 __all__ = [
     "Algebra",

@@ -84,8 +84,10 @@ class Slices:
             return out
         if isinstance(out, np.ndarray) and out.shape == (n, c) and out.dtype.kind in "iu":
             return out.astype(np.float64)
-        what = f"shape {out.shape}, dtype {out.dtype}" if isinstance(out, np.ndarray) else (
-            f"a {type(out).__name__}"
+        what = (
+            f"shape {out.shape}, dtype {out.dtype}"
+            if isinstance(out, np.ndarray)
+            else (f"a {type(out).__name__}")
         )
         raise ShapingError(
             f"{_name(self.rewards)} returned {what} for {n} partial signals of {c} steps; "
@@ -111,8 +113,10 @@ class Sliding(Slices):
 def _name(function: object) -> str:
     owner = getattr(function, "__self__", None)
     name = getattr(function, "__qualname__", None) or type(function).__name__
-    return f"the rewards function {name} of {owner!r}" if owner is not None else (
-        f"the rewards function {name}"
+    return (
+        f"the rewards function {name} of {owner!r}"
+        if owner is not None
+        else (f"the rewards function {name}")
     )
 
 

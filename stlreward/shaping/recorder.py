@@ -373,12 +373,10 @@ class PartialSignalRecorder:
 
     def _env_indices(self, envs: ArrayLike) -> NDArray[np.intp]:
         try:
-            chosen = np.asarray(envs, dtype=np.intp).reshape(-1)
+            chosen = np.asarray(envs, dtype=np.intp)
         except (TypeError, ValueError, OverflowError):
-            raise ShapingError(
-                f"envs must be sub-environment indices, received {envs!r}"
-            ) from None
-        if np.isscalar(envs) or ((chosen < 0) | (chosen >= self.num_envs)).any():
+            raise ShapingError(f"envs must be sub-environment indices, received {envs!r}") from None
+        if chosen.ndim != 1 or ((chosen < 0) | (chosen >= self.num_envs)).any():
             raise ShapingError(
                 f"envs must be a sequence of sub-environment indices in 0 … {self.num_envs - 1} "
                 f"(num_envs={self.num_envs}), received {envs!r}"
@@ -502,6 +500,7 @@ class PartialSignalRecorder:
             and rewards.shape[0] == cells.shape[0]
             and 1 <= rewards.shape[1] <= back + 1
             and (math.isfinite(rewards.sum()) or np.isfinite(rewards).all())
+            and (not cells.size or back <= batch.run[cells].min())
         ):
             self._refuse_label(batch, cells, rewards, back)
         envs = batch.env[cells]
@@ -555,13 +554,18 @@ class PartialSignalRecorder:
             raise ShapingError(
                 f"{who}: label() yielded rewards of dtype {rewards.dtype}{where}; expected floats"
             )
-        row, col = (int(i) for i in np.argwhere(~np.isfinite(rewards))[0])
-        env = int(batch.env[cells[row]])
-        step = self._step_of(batch, int(cells[row])) - back + col
+        if not np.isfinite(rewards).all():
+            row, col = (int(i) for i in np.argwhere(~np.isfinite(rewards))[0])
+            env = int(batch.env[cells[row]])
+            step = self._step_of(batch, int(cells[row])) - back + col
+            raise ShapingError(
+                f"{who}: label() gave step {step} of sub-environment {env} the reward "
+                f"{rewards[row, col]}; rewards handed to a learner must be finite (steps "
+                "counted per sub-environment from the recorder's start)"
+            )
         raise ShapingError(
-            f"{who}: label() gave step {step} of sub-environment {env} the reward "
-            f"{rewards[row, col]}; rewards handed to a learner must be finite (steps counted "
-            "per sub-environment from the recorder's start)"
+            f"{who}: label() rewarded steps back={back} before a cell{where}, before the start "
+            "of its episode or of the stream's last cut (a step is rewarded once, while open)"
         )
 
     def _step_of(self, batch: Batch, cell: int) -> int:
