@@ -12,16 +12,18 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
 from stlreward.cli.sweep import add_sweep_commands
-from stlreward.errors import STLError, STLSyntaxError
+from stlreward.errors import SignalShapeError, STLError, STLSyntaxError, UsageError
 from stlreward.experiments import registry
-from stlreward.semantics import Algebra, Smooth, explain, robustness
+from stlreward.semantics import Algebra, Smooth, compile_formula, explain, robustness
 from stlreward.semantics.algebra import SEMANTICS, resolve_semantics
 
 __all__ = ["main"]
@@ -48,6 +50,16 @@ def _robustness_command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     semantics = _semantics(args.semantics, args.temperature)
+    if args.plot:
+        _check_plot_format(args.plot)  # before any work, not after it
+    plan = compile_formula(args.spec, semantics, dt)
+    for name in plan.signals:
+        value = trace.signals.get(name)
+        if value is not None and np.ndim(value) > 1 and name not in plan.vectors:
+            raise SignalShapeError(
+                f"signal {name!r} is a vector in {args.trace} (columns {name}[0], {name}[1], "
+                f"...), but the spec uses it as a scalar: write norm({name}) or {name}[i]"
+            )
     if args.explain:  # every sub-formula's trace, the spec's own first
         why = explain(args.spec, trace.signals, semantics=semantics, dt=dt)
         columns = list(why.traces().items())
@@ -74,6 +86,18 @@ def _robustness_command(args: argparse.Namespace) -> int:
         )
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0
+
+
+def _check_plot_format(path: str) -> None:
+    from stlreward.cli.plotting import supported_formats
+
+    suffix = Path(path).suffix.lstrip(".").lower()
+    formats = supported_formats()
+    if suffix not in formats:
+        raise UsageError(
+            f"--plot {path}: the figure's format comes from its extension, and {suffix or 'none'!r} "
+            f"is not one matplotlib writes ({', '.join(sorted(formats))})"
+        )
 
 
 def _experiment_command(args: argparse.Namespace) -> int:
@@ -223,6 +247,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stlreward: interrupted", file=sys.stderr)
         return 130
+    except Exception as error:  # a defect of ours, still one line; the traceback on request
+        if os.environ.get("STLREWARD_TRACEBACK"):
+            raise
+        print(
+            f"stlreward: error: {type(error).__name__}: {_one_line(error)} (an unexpected "
+            "error: set STLREWARD_TRACEBACK=1 for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+        return 2
     return status
 
 

@@ -8,7 +8,27 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["plot_robustness"]
+from stlreward.errors import DependencyNotInstalled
+
+__all__ = ["plot_robustness", "supported_formats"]
+
+
+def supported_formats() -> set[str]:
+    """The file extensions matplotlib's headless backend writes (png, pdf, svg, ...).
+
+    Raises:
+        DependencyNotInstalled: matplotlib is missing.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib.backend_bases import FigureCanvasBase
+    except ImportError:
+        raise DependencyNotInstalled(
+            "--plot needs matplotlib: pip install matplotlib"
+        ) from None
+    return set(FigureCanvasBase.get_supported_filetypes())
 
 
 def plot_robustness(

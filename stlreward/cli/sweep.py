@@ -85,7 +85,7 @@ def add_sweep_commands(commands: argparse._SubParsersAction[Any]) -> None:
         "summary",
         help="tables, learning curves and sensitivity plots of a sweep's finished runs",
         description="Aggregate the finished runs of a sweep folder: for each cell, the case "
-        "study's table (mean [95%% CI] over seeds) and learning curves; for each swept "
+        "study's table (mean [95% CI] over seeds) and learning curves; for each swept "
         "setting, each metric against its values, one line per arm. Writes summary.md and "
         "the figures into the folder and prints summary.md.",
     )
