@@ -95,8 +95,8 @@ def _check_plot_format(path: str) -> None:
     formats = supported_formats()
     if suffix not in formats:
         raise UsageError(
-            f"--plot {path}: the figure's format comes from its extension, and {suffix or 'none'!r} "
-            f"is not one matplotlib writes ({', '.join(sorted(formats))})"
+            f"--plot {path}: the figure's format comes from its extension, and "
+            f"{suffix or 'none'!r} is not one matplotlib writes ({', '.join(sorted(formats))})"
         )
 
 

@@ -25,9 +25,7 @@ def supported_formats() -> set[str]:
         matplotlib.use("Agg")
         from matplotlib.backend_bases import FigureCanvasBase
     except ImportError:
-        raise DependencyNotInstalled(
-            "--plot needs matplotlib: pip install matplotlib"
-        ) from None
+        raise DependencyNotInstalled("--plot needs matplotlib: pip install matplotlib") from None
     return set(FigureCanvasBase.get_supported_filetypes())
 
 

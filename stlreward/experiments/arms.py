@@ -21,9 +21,19 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Protocol
 
+from stlreward.errors import STLError
 from stlreward.experiments.config import ConfigError, to_mapping
 from stlreward.experiments.runner import RunSpec
-from stlreward.shaping import BHNR, EnvReward, EpisodeRobustness, PastWindowRobustness, Shaper
+from stlreward.logic import parse
+from stlreward.logic.traversal import signals as signal_names
+from stlreward.shaping import (
+    BHNR,
+    EnvReward,
+    EpisodeRobustness,
+    PastWindowRobustness,
+    Shaper,
+    SignalMap,
+)
 from stlreward.shaping.normalize import ReturnStdRewards, RewardNormalizer
 from stlreward.shaping.statistics import RewardStatistics
 from stlreward.shaping.termination import TerminalReward
@@ -81,6 +91,11 @@ def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> Shaper:
         # A negative margin m becomes m / scale >= m / min(scales): dividing a numeric terminal
         # reward (a bound of the unscaled rewards' worst return) by the smallest scale keeps it
         # a bound of the scaled ones, so ending an episode still never pays.
+        if not shaping.scales:
+            raise ConfigError(
+                "arm 'bhnr_scaled' needs shaping.scales, signal names to positive scales "
+                "(e.g. {pos = 0.05}); received none"
+            )
         terminal = shaping.terminal_reward
         if isinstance(terminal, int | float):
             terminal = terminal / min(shaping.scales.values())
@@ -116,12 +131,22 @@ def make_normalizer(arm: str, num_envs: int, gamma: float) -> RewardNormalizer |
     return ReturnStdRewards(num_envs, gamma) if arm == "bhnr_normalized" else None
 
 
-def check_runs(config: Any) -> None:
-    """Check a case study's run axes (``arms``, ``seeds``, ``steps``, ``workers``, ``evaluation``).
+def check_runs(
+    config: Any, dt: float | None = None, signals: Mapping[str, Any] | None = None
+) -> None:
+    """Check a case study's run axes (``arms``, ``seeds``, ``steps``, ``workers``, ``evaluation``)
+    and, given the study's sampling period ``dt``, build every arm's reward objects once.
+
+    Building them here, when the config is made, refuses at once (and in ``sweep --dry-run``,
+    which makes every cell's config) what would fail each run later: a spec that does not
+    parse, a terminal reward undefined under the semantics, a partial length that is not a
+    positive integer, scales of signals the spec does not read. A batch of arms then never
+    fails because one of its arms cannot be built.
 
     Raises:
         ConfigError: an unknown arm, a non-positive count, an evaluation schedule with no
-            episodes or a negative period, or ``bhnr_scaled`` without positive scales.
+            episodes or a negative period, ``bhnr_scaled`` without positive scales, or an arm
+            whose objects cannot be built (the message names the arm and the cause).
     """
     unknown = [arm for arm in config.arms if arm not in KNOWN_ARMS]
     if unknown:
@@ -145,6 +170,40 @@ def check_runs(config: Any) -> None:
             "evaluation.episodes must be positive and evaluation.every >= 0, received "
             f"{evaluation.episodes}, {evaluation.every}"
         )
+    if dt is not None:
+        _build_arms(config, dt, signals)
+
+
+def _build_arms(config: Any, dt: float, signals: Mapping[str, Any] | None) -> None:
+    shaping = config.shaping
+    scales = dict(getattr(shaping, "scales", {}) or {})
+    for arm in dict.fromkeys(config.arms):
+        if arm == "vanilla":
+            continue
+        try:
+            shaper = make_shaper(arm, shaping, dt)
+            shaper.resolve_terminal_reward()
+            shaper.labeller(getattr(shaping, "partial_length", None), False)
+            if signals is not None:
+                SignalMap(signals).require(shaper.signals)
+        except ConfigError:
+            raise
+        except STLError as error:
+            raise ConfigError(f"arm {arm!r} cannot be built: {error}") from None
+    if scales:  # checked whichever arms run: a scale nobody reads is a typo
+        try:
+            read = signal_names(parse(shaping.spec))
+        except STLError as error:
+            raise ConfigError(f"shaping.spec: {error}") from None
+        unread = sorted(set(scales) - set(read))
+        if unread:
+            raise ConfigError(
+                f"shaping.scales names {unread[0]!r}, a signal the spec does not read (it reads "
+                f"{', '.join(read)})"
+            )
+        bad = {name: value for name, value in scales.items() if not value > 0}
+        if bad:
+            raise ConfigError(f"shaping.scales must be positive, received {bad}")
 
 
 def reads(arm: str, key: str) -> bool:

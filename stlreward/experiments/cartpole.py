@@ -63,6 +63,7 @@ from stlreward.experiments.report import (
 from stlreward.experiments.runner import RunContext, RunSpec, in_batches, write_text_atomic
 from stlreward.integrations.sb3 import DoubleDQN, STLLoggerCallback, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
+from stlreward.learners.batched import LearnerError
 from stlreward.learners.dqn import DQNSettings, VectorDoubleDQN
 from stlreward.semantics import robustness
 from stlreward.shaping import PartialSignalRecorder, RecorderGroup
@@ -125,6 +126,10 @@ class LearnerConfig:
                 f"learner.implementation must be 'vectorized' or 'sb3', received "
                 f"{self.implementation!r}"
             )
+        try:  # the learner's own checks (gamma in [0, 1], a positive learning rate, ...)
+            self.dqn_settings()
+        except LearnerError as error:
+            raise ConfigError(f"learner: {error}") from None
 
     def dqn_settings(self) -> DQNSettings:
         """The vectorised learner's settings (every field but ``implementation``)."""
@@ -176,7 +181,7 @@ class CartPoleConfig:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
     def __post_init__(self) -> None:
-        arms.check_runs(self)
+        arms.check_runs(self, DT, SIGNALS)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -521,5 +526,6 @@ CASE_STUDY = CaseStudy(
     metrics=METRICS,
     panels=PANELS,
     reads=arms.reads,
+    known_arms=arms.KNOWN_ARMS,
 )
 """The case study (the registry's ``"cartpole"``)."""

@@ -93,6 +93,7 @@ from stlreward.experiments.runner import (
 )
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
+from stlreward.learners.batched import LearnerError
 from stlreward.learners.ppo import PPOAgent, PPOSettings, PPOTrainer
 from stlreward.semantics import robustness
 from stlreward.shaping.normalize import ReturnStdRewards
@@ -239,6 +240,10 @@ class LearnerConfig:
                 "learner.normalize_observations and normalize_rewards are implemented by the "
                 "vectorized learner only"
             )
+        try:  # the learner's own checks (gamma in [0, 1], a positive learning rate, ...)
+            self.ppo_settings()
+        except LearnerError as error:
+            raise ConfigError(f"learner: {error}") from None
 
     def ppo_settings(self, fixed_scales: tuple[tuple[int, float], ...] = ()) -> PPOSettings:
         """The vectorised learner's settings: the same PPO as the SB3 path's (with the
@@ -441,7 +446,7 @@ class QuadrotorConfig:
         return tuple((index, float(radius)) for index in range(last - 3, last))
 
     def __post_init__(self) -> None:
-        arms.check_runs(self)
+        arms.check_runs(self, DT, SIGNALS)
         inputs = self.learner.policy_inputs
         if inputs != "all" and not self.env.extended_observation:
             raise ConfigError(
@@ -1242,5 +1247,6 @@ CASE_STUDY = CaseStudy(
     panels=PANELS,
     training=TRAINING,
     reads=arms.reads,
+    known_arms=arms.KNOWN_ARMS,
 )
 """The case study (the registry's ``"quadrotor"``)."""

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Generic, Protocol, TypeVar
@@ -93,6 +95,9 @@ class CaseStudy(Generic[C]):
         reads: whether runs of an arm read a setting (a dotted path of the config, e.g.
             ``"shaping.partial_length"``). A sweep runs an arm once for all the cells that
             differ only in settings it does not read.
+        known_arms: the arm names its run function knows; a config naming another (a typo in
+            ``--arms`` or a sweep file) is refused before any run. None: the arms of its
+            config's defaults.
     """
 
     name: str
@@ -103,6 +108,7 @@ class CaseStudy(Generic[C]):
     panels: Sequence[tuple[str, str]]
     training: TrainingCurve = EPISODE_LENGTH
     reads: Callable[[str, str], bool] = reads_every_setting
+    known_arms: Sequence[str] | None = None
 
     def __post_init__(self) -> None:
         if not self.name or ":" in self.name:
@@ -112,7 +118,20 @@ class CaseStudy(Generic[C]):
             )
 
     def run_specs(self, config: C) -> list[RunSpec]:
-        """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`)."""
+        """One run per arm and seed (see :func:`stlreward.experiments.arms.run_specs`).
+
+        Raises:
+            ConfigError: the config names an arm the case study does not know.
+        """
+        known = self.known_arms
+        if known is None:
+            known = getattr(self.config_class(), "arms", None)
+        if known is not None:
+            unknown = [arm for arm in config.arms if arm not in known]  # type: ignore[attr-defined]
+            if unknown:
+                raise ConfigError(
+                    f"case study {self.name!r} has no arm {unknown[0]!r}; known: {', '.join(known)}"
+                )
         return arms.run_specs(self.name, config)
 
     def canonical_params(self, params: Mapping[str, Any]) -> dict[str, Any]:
@@ -191,13 +210,34 @@ def get(name: str) -> CaseStudy[Any]:
     return _case_at(module_name, attribute, name)
 
 
+def _imported(module_name: str) -> Any:
+    """The module, found on ``sys.path`` or, as ``python -m`` would, in the current directory.
+
+    The ``stlreward`` console script does not put the current directory on the path, so
+    ``experiment = "mystudy:CASE_STUDY"`` next to ``mystudy.py`` would need PYTHONPATH; worker
+    processes start in the same directory, so they find it the same way.
+    """
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as error:
+        here = os.getcwd()
+        top = module_name.partition(".")[0]
+        if error.name != top or here in sys.path or "" in sys.path:
+            raise
+        sys.path.append(here)
+        return importlib.import_module(module_name)
+
+
 def _case_at(module_name: str, attribute: str, name: str) -> CaseStudy[Any]:
     try:
-        module = importlib.import_module(module_name)
+        module = _imported(module_name)
     except ModuleNotFoundError as error:
         if error.name is None or not f"{module_name}.".startswith(f"{error.name}."):
             raise  # the module exists; one of its own imports is missing
-        raise ConfigError(f"experiment {name!r}: no module {module_name!r}") from error
+        raise ConfigError(
+            f"experiment {name!r}: no module {module_name!r} on the path or in the current "
+            f"directory ({os.getcwd()})"
+        ) from error
     case = getattr(module, attribute, None)
     if not isinstance(case, CaseStudy):
         raise ConfigError(f"experiment {name!r}: {module_name} has no CaseStudy {attribute}")

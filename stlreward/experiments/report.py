@@ -92,16 +92,35 @@ def load_runs(
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """A CSV log with a header as one float array per column ({} if it has no rows)."""
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    """A CSV log with a header as one float array per column ({} if it has no rows).
+
+    Raises:
+        ExperimentError: a row is cut short, too long, or holds a cell that is not a number
+            (a truncated or edited log), naming the file and the row.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.DictReader(handle))
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise ExperimentError(f"{path} is not a CSV log ({error})") from None
     if not rows:
         return {}
-    # an empty cell is a value the row did not have (SpecLog's windows without episodes)
-    return {
-        key: np.array([float(row[key]) if row[key] else math.nan for row in rows])
-        for key in rows[0]
-    }
+    columns: dict[str, list[float]] = {key: [] for key in rows[0]}
+    for number, row in enumerate(rows, 2):  # the header is line 1
+        if None in row or None in row.values():
+            raise ExperimentError(
+                f"{path}: line {number} has {'more' if None in row else 'fewer'} cells than "
+                "the header (a truncated or edited log)"
+            )
+        for key, cell in row.items():
+            # an empty cell is a value the row did not have (SpecLog's windows without episodes)
+            try:
+                columns[key].append(float(cell) if cell else math.nan)
+            except ValueError:
+                raise ExperimentError(
+                    f"{path}: line {number}, column {key!r} holds {cell!r}, not a number"
+                ) from None
+    return {key: np.array(values) for key, values in columns.items()}
 
 
 def _training_curves(
@@ -136,6 +155,13 @@ def _eval_curves(
     runs: Sequence[tuple[Path, Mapping[str, Any]]], key: str
 ) -> tuple[np.ndarray, np.ndarray]:
     logs = [read_csv(folder / "eval.csv") for folder, _ in runs]
+    for (folder, _), log in zip(runs, logs, strict=True):
+        missing = [column for column in ("step", key) if column not in log]
+        if missing:
+            raise ExperimentError(
+                f"{folder / 'eval.csv'} has no column {missing[0]!r} (no evaluation yet, or "
+                "a truncated log)"
+            )
     steps = logs[0]["step"]
     if any(len(log["step"]) != len(steps) for log in logs):
         raise ExperimentError("runs of one arm have different evaluation schedules")
@@ -162,7 +188,7 @@ def results_table(
     for arm, runs in arms.items():
         cells = []
         for metric in metrics:
-            values = [run[1]["result"].get(metric.key) for run in runs]
+            values = _metric_values(runs, metric.key)
             present = [float(v) for v in values if v is not None]
             cell = _format_ci(present, metric)
             if len(present) < len(values):
@@ -170,6 +196,35 @@ def results_table(
             cells.append(cell)
         lines.append(f"| {arm} | {len(runs)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _metric_values(runs: Sequence[tuple[Path, Mapping[str, Any]]], key: str) -> list[float | None]:
+    """Each run's metric ``key``: a number, or None where the run recorded it as undefined
+    (null, e.g. steps to solve of a run that never solved). An arm whose runs all lack the
+    metric does not report it (a reference controller does not train): all None.
+
+    Raises:
+        ExperimentError: some runs of the arm have the metric and another lacks it (an edited
+            or truncated record would otherwise make a silently smaller mean), or a value is
+            not a number; the message names the file.
+    """
+    having = [key in record["result"] for _, record in runs]
+    if not any(having):
+        return [None] * len(runs)
+    values: list[float | None] = []
+    for (folder, record), has in zip(runs, having, strict=True):
+        if not has:
+            raise ExperimentError(
+                f"{folder / RESULT_FILE} has no metric {key!r}, which the other runs of its arm "
+                "have (an edited or partial record): rerun it, or remove its folder"
+            )
+        value = record["result"][key]
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise ExperimentError(
+                f"{folder / RESULT_FILE}: metric {key!r} is {value!r}, not a number"
+            )
+        values.append(None if value is None else float(value))
+    return values
 
 
 SPEC_LOG = "stl.csv"

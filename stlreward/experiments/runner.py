@@ -53,6 +53,7 @@ from typing import Any, TextIO
 from stlreward.errors import STLError
 
 __all__ = [
+    "CorruptRecordError",
     "Backend",
     "BatchCheckpoint",
     "ExperimentError",
@@ -433,14 +434,49 @@ def _execute(
     return records
 
 
+class CorruptRecordError(ExperimentError):
+    """A run folder's ``result.json`` is not a record the runner wrote (truncated, empty, edited):
+    the message names the file. The runner redoes such a run; reports refuse it."""
+
+
 def load_record(run_dir: Path) -> dict[str, Any] | None:
-    """The finished record of a run folder, or None if the run is not finished."""
+    """The finished record of a run folder, or None if the run is not finished.
+
+    Run folders are data: the record is checked to be what :func:`save_record` writes (an
+    object with a ``spec`` of an arm, a seed and params, and a ``result`` object).
+
+    Raises:
+        CorruptRecordError: the file is not such a record (naming the file and what is wrong).
+    """
+    path = run_dir / RESULT_FILE
     try:
-        with open(run_dir / RESULT_FILE) as handle:
-            record: dict[str, Any] = json.load(handle)
+        with open(path, "rb") as handle:
+            record: Any = json.loads(handle.read().decode("utf-8"))
     except FileNotFoundError:
         return None
-    return record
+    except (ValueError, UnicodeDecodeError) as error:  # JSONDecodeError is a ValueError
+        raise CorruptRecordError(f"{path} is not valid JSON ({error})") from None
+    problem = _record_problem(record)
+    if problem:
+        raise CorruptRecordError(f"{path} is not a run's record: {problem}")
+    return dict(record)
+
+
+def _record_problem(record: Any) -> str:
+    """What makes ``record`` other than a finished run's record ("" if nothing)."""
+    if not isinstance(record, dict):
+        return f"an object was expected, it holds {type(record).__name__}"
+    spec, result = record.get("spec"), record.get("result")
+    if not isinstance(spec, dict):
+        return "no 'spec' object"
+    if not isinstance(spec.get("arm"), str) or not isinstance(spec.get("params"), dict):
+        return "its spec lacks an arm name or params"
+    seed = spec.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        return f"its spec's seed is {seed!r}, not an integer"
+    if not isinstance(result, dict):
+        return f"its 'result' is {result!r}, not an object of metrics"
+    return ""
 
 
 _UNSET = object()
@@ -491,7 +527,12 @@ def _prepare(
     finished, todo, resuming = [], [], 0
     for spec in specs:
         run_dir = out / spec.run_id
-        record = load_record(run_dir)
+        try:
+            record = load_record(run_dir)
+        except CorruptRecordError as error:  # data, not a verdict: run it again
+            print(f"stlreward: {error}; running it again", file=sys.stderr)
+            (run_dir / RESULT_FILE).unlink()
+            record = None
         if record is not None:
             old, new = record["spec"], spec.to_json()
             if canonical is not None:  # a setting added since, at its default, is no change

@@ -399,10 +399,18 @@ def saved_sweep(root: Path) -> Sweep:
     """
     path = root / SWEEP_FILE
     try:
-        info = json.loads(path.read_text())
+        info = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ExperimentError(f"{root} is not a sweep folder: it has no {SWEEP_FILE}") from None
-    grid = {item["setting"]: item["values"] for item in info.pop("grid")}
-    # the resolved base holds every setting, the swept ones too
-    base = _without(info.pop("base"), list(grid))
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ExperimentError(f"{path} is not valid JSON ({error})") from None
+    try:
+        grid = {item["setting"]: item["values"] for item in info.pop("grid")}
+        # the resolved base holds every setting, the swept ones too
+        base = _without(info.pop("base"), list(grid))
+    except (AttributeError, KeyError, TypeError) as error:  # data, not code: named, not a trace
+        raise ExperimentError(
+            f"{path} is not a sweep's record (its grid or base is missing or malformed: "
+            f"{type(error).__name__} {error}); run the sweep again to rewrite it"
+        ) from None
     return sweep_from_mapping({**info, "base": base, "grid": grid}, where=str(path))

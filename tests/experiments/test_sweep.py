@@ -229,7 +229,11 @@ def test_cartpole_grid_keys_are_checked_against_its_config() -> None:
         ConfigError, match="shaping has no setting 'partial_lenght'; known:.*partial_length"
     ):
         sweep_from_mapping(data)
-    data = {"experiment": "cartpole", "grid": {"shaping.semantics": ["classical", "smooth"]}}
+    data = {
+        "experiment": "cartpole",
+        "base": {"shaping": {"terminal_reward": -1.0}},  # "worst" is undefined under both
+        "grid": {"shaping.semantics": ["classical", "smooth"]},
+    }
     sweep = sweep_from_mapping(data)
     assert [cell.tag for cell in sweep.cells] == ["semantics=classical", "semantics=smooth"]
 

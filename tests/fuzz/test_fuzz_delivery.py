@@ -106,8 +106,9 @@ def test_recorder_steps_deliver_each_once_or_are_refused(steps, flush, sliding):
         shaper, {"x": 0}, num_envs=2, partial_length=3, sliding=sliding
     )
     delivered, recorded = [], np.zeros(2, dtype=int)
-    for obs, terminated, truncated, active in steps:
-        result = outcome(lambda: recorder.add(obs, terminated, truncated, active=active))
+    for step in steps:
+        obs, terminated, truncated, active = step
+        result = outcome(lambda step=step: recorder.add(*step[:3], active=step[3]))
         if refused(result):
             continue
         delivered.extend(result)
@@ -153,7 +154,8 @@ def test_a_user_shapers_returns_give_finite_rewards_or_are_refused(returned, nor
     if refused(recorder):
         return
     for step in range(4):
-        result = outcome(lambda: recorder.add(np.array([[float(step)]]), [False], [False]))
+        obs = np.array([[float(step)]])
+        result = outcome(lambda obs=obs: recorder.add(obs, [False], [False]))
         if refused(result):
             return
         assert all(np.isfinite(item.reward) for item in result)
