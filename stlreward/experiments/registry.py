@@ -127,7 +127,7 @@ class CaseStudy(Generic[C]):
         if known is None:
             known = getattr(self.config_class(), "arms", None)
         if known is not None:
-            unknown = [arm for arm in config.arms if arm not in known]  # type: ignore[attr-defined]
+            unknown = [arm for arm in config.arms if arm not in known]
             if unknown:
                 raise ConfigError(
                     f"case study {self.name!r} has no arm {unknown[0]!r}; known: {', '.join(known)}"

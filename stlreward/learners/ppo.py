@@ -183,8 +183,10 @@ class PPOSettings:
         if bad:
             raise LearnerError(f"PPOSettings: {bad} must be positive integers")
         optional = ("learning_rate_end", "clip_range_vf", "target_kl")
-        reals = ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef")
-        reals += ("max_grad_norm", "log_std_init", "adam_eps", *optional)
+        reals = (
+            *("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef"),
+            *("max_grad_norm", "log_std_init", "adam_eps", *optional),
+        )
         wrong = {
             name: getattr(self, name)
             for name in reals
