@@ -34,6 +34,7 @@ from stlreward.logic import (
     signals,
     until,
 )
+from stlreward.monitor import Monitor
 from stlreward.semantics import (
     AGM,
     CLASSICAL,
@@ -75,6 +76,7 @@ __all__ = [
     "G",
     "H",
     "Interval",
+    "Monitor",
     "O",
     "PartialSignalRecorder",
     "PastWindowRobustness",

@@ -1,6 +1,7 @@
 """Dependencies point one way, layer by layer.
 
-    logic -> semantics -> shaping -> integrations -> (envs, learners) -> experiments -> cli
+    logic -> semantics -> monitor -> shaping -> integrations -> (envs, learners)
+          -> experiments -> cli
 
 A layer imports only the layers before it (and :mod:`stlreward.errors`); envs and learners stand
 side by side, and the environments import no other layer at all. The logic knows nothing of
@@ -17,7 +18,16 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "stlreward"
-ORDER = ("logic", "semantics", "shaping", "integrations", "learners", "experiments", "cli")
+ORDER = (
+    "logic",
+    "semantics",
+    "monitor",
+    "shaping",
+    "integrations",
+    "learners",
+    "experiments",
+    "cli",
+)
 """The layers in order; each may import those before it (envs are apart, below experiments)."""
 ALLOWED = {layer: {"errors", *ORDER[: i + 1]} for i, layer in enumerate(ORDER)}
 ALLOWED["envs"] = {"envs", "errors"}  # plain Gymnasium environments: no spec, no reward
