@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 from gymnasium import spaces
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stlreward as sr
@@ -14,6 +14,9 @@ from stlreward.integrations.sb3 import STLReplayBuffer, STLRolloutBuffer
 from stlreward.shaping import EnvReward, PartialSignalRecorder, slice_labeller
 from stlreward.shaping.normalize import AffineRewards, ReturnStdRewards
 from tests.fuzz.utils import FUZZ, SMALL_FUZZ, outcome, refused
+
+# Cheap cases (a millisecond each): a larger budget, still seconds in all.
+WIDE_FUZZ = settings(FUZZ, max_examples=200)
 
 anything = st.one_of(
     st.none(),
@@ -57,7 +60,7 @@ signal_maps = st.one_of(
 )
 
 
-@FUZZ
+@WIDE_FUZZ
 @given(
     shaper=st.sampled_from(["env", "bhnr", "vector"]),
     signal_map=signal_maps,
@@ -92,7 +95,7 @@ observations = st.one_of(
 flags = st.one_of(st.lists(st.booleans(), min_size=2, max_size=2), anything)
 
 
-@FUZZ
+@WIDE_FUZZ
 @given(
     steps=st.lists(
         st.tuples(observations, flags, flags, st.one_of(st.none(), flags)), min_size=1, max_size=6
@@ -143,7 +146,7 @@ class Returning:
         return None
 
 
-@FUZZ
+@WIDE_FUZZ
 @given(returned=returns, normalize=st.sampled_from([None, lambda e, r, d: r, lambda e, r, d: 0]))
 def test_a_user_shapers_returns_give_finite_rewards_or_are_refused(returned, normalize):
     recorder = outcome(

@@ -89,6 +89,7 @@ def test_the_cli_exits_0_or_2_with_one_line(data, spec):
         lines = stderr.getvalue().splitlines()
         assert len(lines) == 1
         assert lines[0].startswith("stlreward: error: ")
+        assert "an unexpected error" not in lines[0]  # the package's error, not a defect
 
 
 values = st.one_of(
