@@ -1,6 +1,6 @@
 """Dependencies point one way, layer by layer.
 
-    logic -> semantics -> monitor -> shaping -> integrations -> (envs, learners)
+    logic -> semantics -> monitor -> shaping -> integrations -> wrappers -> (envs, learners)
           -> experiments -> cli
 
 A layer imports only the layers before it (and :mod:`stlreward.errors`); envs and learners stand
@@ -24,6 +24,7 @@ ORDER = (
     "monitor",
     "shaping",
     "integrations",
+    "wrappers",
     "learners",
     "experiments",
     "cli",
