@@ -30,7 +30,7 @@ class SB3QuadrotorVecEnv(VecEnv):
 
     Args:
         envs: the batched env; must use ``AutoresetMode.SAME_STEP``.
-        seed: sub-env i's first reset uses ``seed + i``.
+        seed: sub-env i's first reset uses ``seed + i``, or ``seed[i]`` given one per sub-env.
 
     Raises:
         ValueError: if ``envs`` does not autoreset within the step.
@@ -42,7 +42,7 @@ class SB3QuadrotorVecEnv(VecEnv):
         (3, 16)
     """
 
-    def __init__(self, envs: QuadrotorVectorEnv, seed: int) -> None:
+    def __init__(self, envs: QuadrotorVectorEnv, seed: int | Sequence[int]) -> None:
         if envs.metadata["autoreset_mode"].value != "SameStep":
             raise EnvError("SB3QuadrotorVecEnv needs a QuadrotorVectorEnv in SAME_STEP mode")
         self.envs, self._seed = envs, seed  # before VecEnv's init, which reads render_mode
@@ -52,7 +52,9 @@ class SB3QuadrotorVecEnv(VecEnv):
         self._lengths = np.zeros(envs.num_envs, dtype=np.int64)
 
     def reset(self) -> NDArray[np.float32]:
-        obs, _ = self.envs.reset(seed=self._seed)
+        obs, _ = self.envs.reset(
+            seed=self._seed if isinstance(self._seed, int) else list(self._seed)
+        )
         self._returns[:] = 0.0
         self._lengths[:] = 0
         return obs

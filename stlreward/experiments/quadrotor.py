@@ -93,7 +93,7 @@ from stlreward.experiments.runner import (
 )
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
-from stlreward.learners.batched import LearnerError
+from stlreward.learners.batched import EnvSeeding, LearnerError, sub_env_seeds
 from stlreward.learners.ppo import PPOAgent, PPOSettings, PPOTrainer
 from stlreward.semantics import robustness
 from stlreward.shaping.normalize import ReturnStdRewards
@@ -222,6 +222,11 @@ class LearnerConfig:
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
+    env_seeding: EnvSeeding = "independent"
+    """how a run's sub-envs are seeded from its seed
+    (:func:`~stlreward.learners.batched.sub_env_seeds`): ``"independent"`` streams of their
+    own per run; ``"offset"``, SB3's ``make_vec_env`` (sub-env j gets seed + j), which runs of
+    nearby seeds share (the scheme of the results published before independent streams)"""
 
     def __post_init__(self) -> None:
         if self.implementation not in ("vectorized", "sb3"):
@@ -269,6 +274,7 @@ class LearnerConfig:
             vf_arch=self.net_arch,
             policy_ignores=POLICY_HIDES[self.policy_inputs],
             fixed_scales=fixed_scales,
+            env_seeding=self.env_seeding,
         )
 
 
@@ -880,10 +886,13 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     final evaluation's metrics."""
     config = _config(spec)
     learner, evaluation = config.learner, config.evaluation
-    # One batched simulator steps every worker (sub-env i seeded spec.seed + i, as
-    # make_vec_env would); its infos carry each episode's return under reward (6), so
+    # One batched simulator steps every worker, seeded as the vectorised learner seeds an
+    # agent's sub-envs; its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
-    envs = SB3QuadrotorVecEnv(training_env(learner.n_envs, config.env, learner.gamma), spec.seed)
+    envs = SB3QuadrotorVecEnv(
+        training_env(learner.n_envs, config.env, learner.gamma),
+        sub_env_seeds(spec.seed, learner.n_envs, learner.env_seeding),
+    )
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
     model = PPO(
         "MlpPolicy",

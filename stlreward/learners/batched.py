@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Literal
 
 import numpy as np
 import torch
@@ -216,7 +217,17 @@ def _flushing_denormals() -> bool:
 def _affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """``x @ weight + bias`` per agent. Not ``baddbmm(bias, x, weight)``: its broadcast of the
     ``(S, 1, out)`` bias costs a third of the product at these sizes, an in-place add of the
-    product's fresh output far less (neither gradient reads the product's value)."""
+    product's fresh output far less (neither gradient reads the product's value).
+
+    A layer of one output (a value head) is a matrix-vector product, for which torch's CPU
+    ``bmm`` takes one kernel when S = 1 and another when S > 1, and the two round differently
+    (up to 1e-5 on a value): an agent's run would depend on how many agents share its batch.
+    Its weight is therefore padded to two columns, a product every S computes with the same
+    kernel, and the padding's column dropped (its gradient is zero, so the weight's is exact).
+    """
+    if weight.shape[-1] == 1:
+        product = torch.bmm(x, torch.cat((weight, torch.zeros_like(weight)), dim=-1))[..., :1]
+        return product + bias
     return torch.bmm(x, weight).add_(bias)
 
 
@@ -246,6 +257,35 @@ def clip_grad_norm_per_agent(
     for grad in grads:
         grad.mul_(scale.view(-1, *([1] * (grad.dim() - 1))))
     return norms
+
+
+EnvSeeding = Literal["independent", "offset"]
+"""How an agent's sub-environments are seeded from its seed (:func:`sub_env_seeds`)."""
+
+
+def sub_env_seeds(seed: int, n_envs: int, scheme: EnvSeeding = "independent") -> list[int]:
+    """The first-reset seeds of one agent's ``n_envs`` sub-environments.
+
+    ``"offset"`` is SB3's ``make_vec_env(seed=seed)``: sub-env j gets ``seed + j``. Agents
+    whose seeds are closer than ``n_envs`` then share most of their env streams (seed 70's
+    sub-env 1 is seed 71's sub-env 0), so their runs are not independent draws.
+    ``"independent"`` gives sub-env j the seed of child j of ``SeedSequence(seed)``: streams of
+    their own per agent, and, each at or above 2**63, apart from any evaluation or validation
+    episode seeded with a smaller integer. Two agents' streams coincide only if two 63-bit
+    hashes do.
+
+    Example:
+        >>> sub_env_seeds(70, 3, "offset")
+        [70, 71, 72]
+        >>> set(sub_env_seeds(70, 128)) & set(sub_env_seeds(71, 128))
+        set()
+    """
+    if scheme == "offset":
+        return [seed + j for j in range(n_envs)]
+    if scheme != "independent":
+        raise LearnerError(f"env seeding must be 'independent' or 'offset', received {scheme!r}")
+    children = np.random.SeedSequence(int(seed)).spawn(n_envs)
+    return [int(child.generate_state(1, np.uint64)[0]) | 1 << 63 for child in children]
 
 
 class AgentStreams:

@@ -31,8 +31,9 @@ agent runs SB3's algorithm with SB3's defaults (``MlpPolicy`` on a ``Box`` actio
   (:func:`~stlreward.learners.batched.clip_grad_norm_per_agent`); ``target_kl`` stops an agent
   for the rest of the update, as SB3's early stop does, while the others go on.
 
-Agents are independent: each has its own network seeds, environment seeds (agent k's sub-env
-j is reset with ``seeds[k] + j``, as SB3's ``make_vec_env(seed=seeds[k])`` does), action noise
+Agents are independent: each has its own network seeds, environment seeds (agent k's sub-envs
+are first reset with :func:`~stlreward.learners.batched.sub_env_seeds` of ``seeds[k]``: streams
+of their own, or with ``env_seeding = "offset"`` SB3's ``seeds[k] + j``), action noise
 and minibatch order (:class:`~stlreward.learners.batched.AgentStreams`), and the optimizer is
 elementwise per agent (:class:`BatchedAdam`), so agent k's run does not depend on the others,
 and a NaN in one agent never reaches another.
@@ -77,8 +78,10 @@ from numpy.typing import NDArray
 from stlreward.learners.batched import (
     AgentStreams,
     BatchedMLP,
+    EnvSeeding,
     LearnerError,
     clip_grad_norm_per_agent,
+    sub_env_seeds,
 )
 from stlreward.shaping import PartialSignalRecorder, RewardStatistics, SignalMap, SignalSource
 from stlreward.shaping.normalize import RewardNormalizer
@@ -170,6 +173,10 @@ class PPOSettings:
     reach the network at the clip of ± 10"""
     adam_eps: float = 1e-5
     """Adam's ε (SB3 sets 1e-5 for its actor-critic policies)"""
+    env_seeding: EnvSeeding = "independent"
+    """how agent k's sub-environments are seeded from ``seeds[k]``
+    (:func:`~stlreward.learners.batched.sub_env_seeds`): streams of their own, or SB3's
+    ``make_vec_env`` offsets ``seeds[k] + j`` (``"offset"``, which nearby seeds share)"""
 
     def __post_init__(self) -> None:
         counts = {
@@ -805,8 +812,13 @@ class PPOTrainer:
             statistics=statistics,
         )
 
-        # Like SB3's make_vec_env(seed=s): agent k's sub-env j starts from seed s_k + j.
-        obs, _ = env.reset(seed=[seed + j for seed in self.seeds for j in range(n)])
+        obs, _ = env.reset(
+            seed=[
+                env_seed
+                for seed in self.seeds
+                for env_seed in sub_env_seeds(seed, n, settings.env_seeding)
+            ]
+        )
         self._obs = np.asarray(obs, dtype=np.float32).reshape(agents * n, self.obs_dim)
         # One statistic per agent, shape (S, obs_dim): every agent adds n observations a step,
         # so Gymnasium's batched update of all rows at once is each agent's own update.

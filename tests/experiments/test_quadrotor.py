@@ -186,9 +186,16 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
 )
 def test_the_design_config_file_is_the_learning_design(path: Path) -> None:
     """``quadrotor_v15.toml`` writes out LEARNING_DESIGN (with its budget and model selection,
-    which are not part of the design), and the results page's resolved config is its run."""
+    which are not part of the design), and the results page's resolved config is its run.
+    That run drew its sub-envs' seeds as SB3 does (``env_seeding = "offset"``), which is how
+    runs are seeded, not part of the design; new runs of the design have streams of their own.
+    """
     written = load_config(QuadrotorConfig, path)
     design = quadrotor.learning_design()
+    assert (written.learner.env_seeding, design.learner.env_seeding) == ("offset", "independent")
+    written = dataclasses.replace(
+        written, learner=dataclasses.replace(written.learner, env_seeding="independent")
+    )
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)
 

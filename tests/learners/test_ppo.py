@@ -18,7 +18,8 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
-from stlreward.learners.batched import LearnerError
+from stlreward.envs import QuadrotorVectorEnv
+from stlreward.learners.batched import BatchedMLP, LearnerError, sub_env_seeds
 from stlreward.learners.ppo import (
     PPOAgent,
     PPOSettings,
@@ -273,6 +274,7 @@ def test_rollout_rewards_bootstraps_and_gae_equal_sb3s(
         pi_arch=(8,),
         vf_arch=(8,),
         normalize_observations=normalize_observations,
+        env_seeding="offset",  # make_vec_env's seeds, so both start from the same states
     )
     sb3 = _sb3_first_update(settings, 3, monkeypatch)
     trainer = PPOTrainer(_pendulums(4), [7, 3], EnvReward(), settings)
@@ -405,6 +407,52 @@ def test_an_agents_run_does_not_depend_on_the_agents_beside_it(use_sde: bool) ->
     for mine, theirs in zip(alone.policy.parameters(), shared.policy.parameters(), strict=True):
         assert torch.equal(mine[0], theirs[1])
     assert [e[1:] for e in alone.episodes] == [e[1:] for e in shared.episodes if e.agent == 1]
+
+
+def _quadrotor_run(seeds: list[int]) -> PPOTrainer:
+    """Two updates of a small batch on the quadrotor with its 64-unit networks: widths at
+    which torch's kernels could round an agent's products differently by batch size."""
+    settings = PPOSettings(
+        n_envs=4, n_steps=32, batch_size=64, n_epochs=2, normalize_observations=True
+    )
+    env = QuadrotorVectorEnv(
+        4 * len(seeds), max_episode_steps=50, autoreset_mode=AutoresetMode.SAME_STEP
+    )
+    return PPOTrainer(env, seeds, EnvReward(), settings).learn(2 * 4 * 32)
+
+
+def test_a_quadrotor_agent_ends_bit_identical_alone_in_two_and_in_ten() -> None:
+    alone = _quadrotor_run([70])
+    for batch in ([70, 71], [61, 62, 63, 64, 65, 66, 67, 68, 69, 70]):
+        shared = _quadrotor_run(batch)
+        k = batch.index(70)
+        for mine, theirs in zip(alone.policy.parameters(), shared.policy.parameters(), strict=True):
+            assert torch.equal(mine[0], theirs[k])
+        assert np.array_equal(alone.obs_rms.mean[0], shared.obs_rms.mean[k])
+
+
+def test_a_value_head_gives_the_same_values_for_every_batch_size() -> None:
+    torch.manual_seed(0)
+    obs = torch.randn(10, 128, 32)
+    net = BatchedMLP([32, 64, 64, 1], seeds=list(range(10)))
+    together = net(obs)
+    for k in (0, 5, 9):
+        alone = BatchedMLP([32, 64, 64, 1], seeds=[k])
+        assert torch.equal(alone(obs[k : k + 1])[0], together[k])
+
+
+def test_env_seeding_gives_each_agent_streams_of_its_own_or_sb3s_offsets() -> None:
+    settings = PPOSettings(n_envs=3, n_steps=8, batch_size=8, n_epochs=1)
+    independent = PPOTrainer(_pendulums(6), [70, 71], EnvReward(), settings)
+    seeds = independent.env.np_random_seed
+    assert len(set(seeds)) == 6
+    assert min(seeds) >= 2**63  # none equals an evaluation seed
+    assert list(seeds[3:]) == sub_env_seeds(71, 3)  # agent 1's own, whoever is beside it
+    offset = dataclasses.replace(settings, env_seeding="offset")
+    sb3 = PPOTrainer(_pendulums(6), [70, 71], EnvReward(), offset)
+    assert sb3.env.np_random_seed == (70, 71, 72, 71, 72, 73)
+    with pytest.raises(LearnerError, match="env seeding"):
+        sub_env_seeds(70, 3, "shared")  # type: ignore[arg-type]
 
 
 @pytest.mark.filterwarnings("ignore:.*NaN value", "ignore:.*not within the observation space")
