@@ -220,7 +220,11 @@ class _PastWindow(_Node):
         if self.lag:
             self.line.append(value)
             value = self.line[0]
-        item = kernel.lift_valid(spec, value, n - 1 - self.arg_delay - self.lag >= 0)
+        first = 1 + self.arg_delay + self.lag  # the update that brings the item of step 0
+        if kernel.scalar or type(n) is int or n.min() < first:
+            item = kernel.lift_valid(spec, value, n >= first)
+        else:  # every env past its first steps: no slot to blank
+            item = spec.lift(value)
         combine = spec.combine
         if self.hi is None:
             self.total = aggregate = combine(self.total, item)
@@ -347,12 +351,13 @@ class _SinceMaps(_Node):
         phi_line.append(r[self.a])
         psi_line.append(r[self.b])
         t = n - 1 - self.delay
+        earliest = t if type(t) is int else int(t.min())  # the least advanced env's step
         item: Any = (phi_line[0], psi_line[0])  # both at step t - lo
-        valid = np.asarray(t - self.lo >= 0)
-        if not valid.all():
-            item = (
-                self.identity if kernel.scalar else kernel.reset_item(item, ~valid, self.identity)
-            )
+        if earliest < self.lo:
+            if kernel.scalar:
+                item = self.identity
+            else:
+                item = kernel.reset_item(item, ~np.asarray(t >= self.lo), self.identity)
         if self.hi is None:
             self.total = aggregate = compose(self.total, item)
         else:
@@ -364,7 +369,8 @@ class _SinceMaps(_Node):
         if self.lo:
             factor = spec.factor
             phi = phi_line[len(phi_line) - 1 - self.phi_lag]
-            self.factor.push(kernel.lift_valid(factor, phi, t >= 0), factor.combine)
+            lifted = kernel.lift_valid(factor, phi, t >= 0) if earliest < 0 else factor.lift(phi)
+            self.factor.push(lifted, factor.combine)
             if len(self.factor) > self.lo:
                 self.factor.pop(factor.combine)
             prefix = factor.finish(self.factor.aggregate(factor.combine), self.lo)

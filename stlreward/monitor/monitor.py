@@ -307,7 +307,14 @@ class Monitor:
         size = self._size
         values: list[Any] = []
         for name in self.signals:
-            array = _as_array(name, _get(sample, name, self._step_text()), self._step_text())
+            try:
+                value = sample[name]
+            except (KeyError, TypeError):
+                value = _get(sample, name, self._step_text())
+            if type(value) is np.ndarray and value.dtype == np.float64:
+                array = value
+            else:
+                array = _as_array(name, value, self._step_text())
             vector = name in self._vectors
             if array.shape[:1] != (size,) or array.ndim != (2 if vector else 1):
                 expected = f"({size}, k)" if vector else f"({size},)"

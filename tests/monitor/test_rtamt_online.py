@@ -40,7 +40,10 @@ def rtamt_online(spec_text: str, trace: dict[str, np.ndarray]) -> list[float]:
     for name in trace:
         spec.declare_var(name, "float")
     spec.spec = spec_text
-    spec.parse()
+    try:
+        spec.parse()
+    except rtamt.RTAMTException:
+        assume(False)  # text rtamt's parser does not accept (e.g. "a < a - 0")
     spec.pastify()
     length = len(next(iter(trace.values())))
     out = []
