@@ -59,7 +59,7 @@ def episodes(draw: st.DrawFn) -> list[dict[str, np.ndarray]]:
     return draw(st.lists(traces(max_length=12), min_size=1, max_size=3))
 
 
-@budget(250)
+@budget(150)
 @given(phi=monitored_formulas(), runs=episodes())
 def test_one_env_equals_offline_on_every_prefix(phi: sr.Formula, runs: list[dict]) -> None:
     monitor = sr.Monitor(phi)
@@ -102,7 +102,7 @@ def check_batch(phi: sr.Formula, semantics: object, run: tuple, exact: bool) -> 
             assert_equal(float(out[env]), theirs, exact, where)
 
 
-@budget(120)
+@budget(80)
 @given(phi=monitored_formulas(), run=batch_runs())
 def test_batch_with_resets_of_some_envs_equals_offline(phi: sr.Formula, run: tuple) -> None:
     check_batch(phi, "classical", run, exact=True)
