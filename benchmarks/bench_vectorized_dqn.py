@@ -29,7 +29,7 @@ import torch
 
 from stlreward.experiments import cartpole
 from stlreward.experiments.arms import run_specs
-from stlreward.experiments.runner import RunContext, RunSpec
+from stlreward.experiments.records import RunContext, RunSpec
 
 STUDY = 10 * 4 * 50_000
 """Env steps of the paper's study: 10 seeds × 4 arms × 50k steps."""

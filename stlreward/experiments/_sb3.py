@@ -29,8 +29,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from stlreward.experiments.config import ConfigError
 from stlreward.experiments.efficiency import first_step
+from stlreward.experiments.records import RunContext, write_text_atomic
 from stlreward.experiments.report import SPEC_LOG
-from stlreward.experiments.runner import RunContext, write_text_atomic
 from stlreward.shaping import RewardStatistics
 
 __all__ = [

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 from stlreward.errors import STLError
 from stlreward.experiments.config import ConfigError, to_mapping
-from stlreward.experiments.runner import RunSpec
+from stlreward.experiments.records import RunSpec
 from stlreward.logic import parse
 from stlreward.logic.traversal import signals as signal_names
 from stlreward.shaping import (

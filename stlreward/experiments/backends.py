@@ -1,9 +1,11 @@
-"""Run an experiment's runs on Ray: one Ray task per run, locally or on an existing cluster.
+"""Where an experiment's runs execute: :class:`LocalBackend` (this machine, in this process or in
+worker processes) and :class:`RayBackend` (one Ray task per batch, locally or on a cluster).
 
-Needs the ``ray`` extra: ``pip install 'stlreward[ray]'``.
+Every backend leaves the same folders. The Ray backend needs the ``ray`` extra:
+``pip install 'stlreward[ray]'``.
 
 One task trains one batch of runs (a single run, unless the run function trains several at
-once, see :func:`~stlreward.experiments.runner.in_batches`).
+once, see :func:`~stlreward.experiments.batches.in_batches`).
 Results come back through Ray, not through a shared disk: a task runs its runs in a temporary
 folder on whichever node Ray picked, then returns the record and every file the run wrote
 (``episodes.csv``, ``eval.csv``, ``tb/``, …). The driver writes those files into the run's folder
@@ -30,30 +32,213 @@ Example:
 
 from __future__ import annotations
 
+import abc
+import concurrent.futures as futures
+import contextlib
+import multiprocessing
 import os
 import tempfile
-from collections.abc import Generator, Mapping, Sequence
+import threading
+import time
+import traceback
+from collections.abc import Generator, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 from stlreward.errors import DependencyNotInstalled
-from stlreward.experiments.runner import (
-    Backend,
+from stlreward.experiments.batches import group_runs, resolve_function
+from stlreward.experiments.records import (
     BatchFunction,
     ExperimentError,
     Record,
+    RunContext,
     RunFunction,
     RunLog,
     RunSpec,
-    attempt_runs,
     failure_record,
-    group_runs,
-    limit_threads,
     save_record,
 )
 
-__all__ = ["RayBackend"]
+__all__ = [
+    "Backend",
+    "LocalBackend",
+    "RayBackend",
+    "attempt_runs",
+    "limit_threads",
+    "one_torch_thread",
+]
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this worker if the driver dies, so no orphan writes into a resumed experiment."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def limit_threads(count: int) -> None:
+    """Let torch (and OpenMP) in this process use ``count`` threads."""
+    # Runs in parallel each get their own cores: torch's default of one thread per core makes
+    # two busy processes several times slower than one thread each (measured on cart-pole).
+    os.environ["OMP_NUM_THREADS"] = str(count)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(count)
+
+
+@contextlib.contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """torch in this process on one thread for the block, as in a pool worker
+    (:func:`limit_threads`), then back to what it was."""
+    try:
+        import torch
+    except ImportError:
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _worker_init(parent: int) -> None:
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    limit_threads(1)
+
+
+def attempt_runs(
+    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], run_dirs: Sequence[Path]
+) -> list[Record]:
+    """Run a batch of specs (one unless ``function`` is :func:`in_batches`), each in its folder;
+    return their records and write no record file.
+
+    An exception of the run function gives failure records rather than propagating: a failed
+    run does not stop the others. A batch's runs share its elapsed time.
+    """
+    start = time.time()
+    resolved = resolve_function(function)
+    contexts = [RunContext(spec, run_dir) for spec, run_dir in zip(specs, run_dirs, strict=True)]
+    try:
+        if hasattr(resolved, "together"):
+            results = [dict(result) for result in resolved(list(specs), contexts)]
+        else:
+            results = [
+                dict(resolved(spec, context)) for spec, context in zip(specs, contexts, strict=True)
+            ]
+        if len(results) != len(specs):
+            raise ExperimentError(f"{len(specs)} runs gave {len(results)} results")
+    except Exception as error:
+        trace = traceback.format_exc()
+        return [failure_record(spec, f"{type(error).__name__}: {error}", trace) for spec in specs]
+    elapsed, finished = round(time.time() - start, 3), time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    return [
+        {"spec": spec.to_json(), "result": result, "elapsed_s": elapsed, "finished_at": finished}
+        for spec, result in zip(specs, results, strict=True)
+    ]
+
+
+def _execute(
+    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], directories: list[str]
+) -> list[Record]:
+    """Run a batch of specs in their folders; write each result.json (or failed.json)."""
+    run_dirs = [Path(directory) for directory in directories]
+    records = attempt_runs(function, specs, run_dirs)
+    for run_dir, record in zip(run_dirs, records, strict=True):
+        save_record(run_dir, record)
+    return records
+
+
+class Backend(abc.ABC):
+    """Where the runs of :func:`run_all` execute.
+
+    :func:`run_all` decides which runs to do and creates their empty folders; a backend runs
+    them and leaves each folder as a finished (``result.json``) or failed (``failed.json``) run,
+    writing that record last with :func:`save_record`.
+    """
+
+    def __str__(self) -> str:
+        return type(self).__name__
+
+    @abc.abstractmethod
+    def execute(
+        self,
+        function: str | RunFunction | BatchFunction,
+        todo: Sequence[RunSpec],
+        root: Path,
+        log: RunLog,
+    ) -> Generator[tuple[RunSpec, Record], None, None]:
+        """Run every spec of ``todo`` in ``root/<run_id>``; yield each spec and record as it ends.
+
+        Closing the generator early (Ctrl-C in the driver) stops the runs still going; their
+        folders stay unfinished, to be cleared and redone by the next start.
+        """
+
+
+class LocalBackend(Backend):
+    """Runs on this machine: in this process, or in ``workers`` spawned worker processes.
+
+    Each worker process has one torch thread and exits if the driver dies, so that no orphan
+    writes into the folder of a resumed experiment.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = workers
+
+    def __str__(self) -> str:
+        return f"{self.workers} worker(s)"
+
+    def execute(
+        self,
+        function: str | RunFunction | BatchFunction,
+        todo: Sequence[RunSpec],
+        root: Path,
+        log: RunLog,
+    ) -> Generator[tuple[RunSpec, Record], None, None]:
+        """Run the specs' batches here (one worker) or in a pool of worker processes."""
+        batches = group_runs(function, todo, self.workers)
+        folders = [[str(root / spec.run_id) for spec in batch] for batch in batches]
+        if self.workers <= 1:
+            # One thread, as each pool worker has: torch's default of one per core gave two
+            # one-worker experiments side by side two busy threads each on 2 cores, and each
+            # ran several times slower (measured on the quadrotor).
+            with one_torch_thread():
+                for batch, directories in zip(batches, folders, strict=True):
+                    for spec in batch:
+                        log.started(spec)
+                    yield from zip(batch, _execute(function, batch, directories), strict=True)
+            return
+        if callable(function) and not isinstance(function, str):
+            function = f"{function.__module__}:{function.__qualname__}"  # workers import it
+        context = multiprocessing.get_context("spawn")  # no forked torch/BLAS state in workers
+        pool = futures.ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=context,
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
+            pending = {
+                pool.submit(_execute, function, batch, directories): batch
+                for batch, directories in zip(batches, folders, strict=True)
+            }
+            while pending:
+                done, _ = futures.wait(pending, timeout=30.0, return_when=futures.FIRST_COMPLETED)
+                for future in done:
+                    yield from zip(pending.pop(future), future.result(), strict=True)
+                if not done:
+                    log.status(root, [spec for batch in pending.values() for spec in batch])
+        except BaseException:  # Ctrl-C, or the caller stopped early: leave no worker running
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
 
 
 def _import_ray() -> ModuleType:

@@ -49,8 +49,10 @@ from stlreward.experiments._sb3 import (
     summary,
     write_rows,
 )
+from stlreward.experiments.batches import in_batches
 from stlreward.experiments.config import ConfigError, EvaluationSchedule, from_mapping
 from stlreward.experiments.efficiency import efficiency, efficiency_table, plot_share_solved
+from stlreward.experiments.records import RunContext, RunSpec, write_text_atomic
 from stlreward.experiments.registry import CaseStudy
 from stlreward.experiments.report import (
     ARM_COLOURS,
@@ -60,7 +62,6 @@ from stlreward.experiments.report import (
     spec_section,
     write_report,
 )
-from stlreward.experiments.runner import RunContext, RunSpec, in_batches, write_text_atomic
 from stlreward.integrations.sb3 import DoubleDQN, STLLoggerCallback, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
 from stlreward.learners.batched import LearnerError

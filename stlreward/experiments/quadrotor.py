@@ -68,11 +68,14 @@ from stlreward.experiments._sb3 import (
     summary,
     write_rows,
 )
+from stlreward.experiments.batches import in_batches
+from stlreward.experiments.checkpoint import BatchCheckpoint
 from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
     from_mapping,
 )
+from stlreward.experiments.records import RunContext, RunSpec, write_json_atomic, write_text_atomic
 from stlreward.experiments.registry import CaseStudy
 from stlreward.experiments.report import (
     Metric,
@@ -82,14 +85,6 @@ from stlreward.experiments.report import (
     results_table,
     spec_section,
     write_report,
-)
-from stlreward.experiments.runner import (
-    BatchCheckpoint,
-    RunContext,
-    RunSpec,
-    in_batches,
-    write_json_atomic,
-    write_text_atomic,
 )
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
@@ -605,7 +600,7 @@ SELECTION_METRICS = ("success", "hold", "final_distance")
 (``last_success`` …), beside those of the policy the validation chose."""
 
 CHECKPOINT_EVERY_S = 300.0
-"""How often a vectorised batch saves its state (:class:`~stlreward.experiments.runner.
+"""How often a vectorised batch saves its state (:class:`~stlreward.experiments.checkpoint.
 BatchCheckpoint`), so that an interrupted run loses at most this much training."""
 
 

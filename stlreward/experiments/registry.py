@@ -28,14 +28,9 @@ from typing import Any, Generic, Protocol, TypeVar
 
 from stlreward.experiments import arms
 from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.records import BatchFunction, RunFunction, RunSpec, write_json_atomic
 from stlreward.experiments.report import EPISODE_LENGTH, Metric, TrainingCurve
-from stlreward.experiments.runner import (
-    BatchFunction,
-    RunFunction,
-    RunSpec,
-    run_all,
-    write_json_atomic,
-)
+from stlreward.experiments.runner import run_all
 
 __all__ = ["CaseConfig", "CaseStudy", "get", "names", "register"]
 
@@ -84,7 +79,7 @@ class CaseStudy(Generic[C]):
             run axes ``arms`` (names), ``seeds``, ``workers`` (runs at once), optionally
             ``first_seed``, and ``steps`` (env steps per run); any sections of its own.
         train: the run function, ``(spec, context)`` to the run's metrics (JSON values), or
-            a batch of runs at once (:func:`~stlreward.experiments.runner.in_batches`). Defined
+            a batch of runs at once (:func:`~stlreward.experiments.batches.in_batches`). Defined
             at the top level of an importable module: worker processes import it by name.
         report: ``(folder, config, command)`` to the path of the report it writes there, once
             every run has finished (``command``: the command line that ran it, or "").

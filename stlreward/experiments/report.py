@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from stlreward.experiments.runner import RESULT_FILE, ExperimentError, NoRunsError, load_record
+from stlreward.experiments.records import RESULT_FILE, ExperimentError, NoRunsError, load_record
 from stlreward.experiments.stats import MIN_SEEDS, band, mean_ci, moving_average, step_curve
 
 __all__ = [

@@ -9,8 +9,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from stlreward.experiments.records import ExperimentError, NoRunsError, load_record
 from stlreward.experiments.report import ARM_COLOURS, Metric, plot_learning, results_table
-from stlreward.experiments.runner import ExperimentError, NoRunsError, load_record
 from stlreward.experiments.stats import mean_ci
 from stlreward.experiments.sweep_config import (
     SWEEP_FILE,

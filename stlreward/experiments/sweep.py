@@ -26,7 +26,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stlreward.experiments.runner import Backend, Record, run_all, write_json_atomic
+from stlreward.experiments.backends import Backend
+from stlreward.experiments.records import Record, write_json_atomic
+from stlreward.experiments.runner import run_all
 from stlreward.experiments.summary import SUMMARY_FILE, summarize
 from stlreward.experiments.sweep_config import (
     SWEEP_FILE,

@@ -14,7 +14,7 @@ A sweep file (TOML) names the case study, the base settings of its config and th
     shaping.partial_length = [5, 15, 50]
     shaping.semantics = ["classical", "filtering"]
 
-Every cell × arm × seed is one run (:class:`~stlreward.experiments.runner.RunSpec`), tagged with
+Every cell × arm × seed is one run (:class:`~stlreward.experiments.records.RunSpec`), tagged with
 the cell's values so that its folder name is readable and unique:
 ``bhnr__partial_length=15__semantics=filtering__seed3``. A setting is named by its last part
 unless two swept settings share it (then by its dotted path); a value that is not short and
@@ -50,9 +50,10 @@ from typing import Any, Literal
 
 from stlreward.experiments import registry
 from stlreward.experiments.arms import RUN_AXES
+from stlreward.experiments.backends import Backend, LocalBackend
 from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.records import ExperimentError, RunSpec
 from stlreward.experiments.registry import CaseStudy
-from stlreward.experiments.runner import Backend, ExperimentError, LocalBackend, RunSpec
 
 __all__ = [
     "SWEEP_FILE",

@@ -133,7 +133,7 @@ def test_arms_in_one_batch_train_exactly_as_in_batches_of_their_own(tmp_path: Pa
     """The vectorised learner trains every arm of a config side by side (each a block with
     its own reward); an agent's run does not depend on the others, so one batch of two arms
     gives each run the result and logs that a batch of its arm alone gives."""
-    from stlreward.experiments.runner import RunContext
+    from stlreward.experiments.records import RunContext
 
     config = CartPoleConfig(
         arms=("vanilla", "bhnr"),

@@ -23,9 +23,9 @@ import pytest
 from stlreward.cli.main import main
 from stlreward.experiments import registry
 from stlreward.experiments.config import ConfigError, from_mapping
+from stlreward.experiments.records import RESULT_FILE, ExperimentError, RunContext, RunSpec
 from stlreward.experiments.registry import CaseStudy
 from stlreward.experiments.report import Metric, write_report
-from stlreward.experiments.runner import RESULT_FILE, ExperimentError, RunContext, RunSpec
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,8 @@ from stlreward.experiments.quadrotor import (
     LearnerConfig,
     QuadrotorConfig,
 )
+from stlreward.experiments.records import NoRunsError
 from stlreward.experiments.report import TrainingCurve, _training_curves
-from stlreward.experiments.runner import NoRunsError
 from stlreward.learners.ppo import PPOAgent
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)

@@ -18,7 +18,8 @@ from types import ModuleType
 import pytest
 
 from stlreward.errors import DependencyNotInstalled
-from stlreward.experiments.runner import FAILED_FILE, RESULT_FILE, ExperimentError, LocalBackend
+from stlreward.experiments.backends import LocalBackend
+from stlreward.experiments.records import FAILED_FILE, RESULT_FILE, ExperimentError
 from stlreward.experiments.sweep import run_sweep, sweep_from_mapping
 from tests.experiments.test_sweep import ROOT, finished, tiny
 

@@ -17,7 +17,7 @@ import pytest
 from stlreward.cli.main import main
 from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import ConfigError, from_mapping
-from stlreward.experiments.runner import RESULT_FILE, CorruptRecordError, ExperimentError
+from stlreward.experiments.records import RESULT_FILE, CorruptRecordError, ExperimentError
 from stlreward.experiments.sweep_config import sweep_from_mapping
 from tests.experiments.test_case_registry import CASE_STUDY, RandomConfig
 

@@ -14,17 +14,16 @@ from pathlib import Path
 
 import pytest
 
-from stlreward.experiments.runner import (
+from stlreward.experiments.batches import group_runs, in_batches
+from stlreward.experiments.checkpoint import BatchCheckpoint
+from stlreward.experiments.records import (
     FAILED_FILE,
     RESULT_FILE,
-    BatchCheckpoint,
     ExperimentError,
     RunContext,
     RunSpec,
-    group_runs,
-    in_batches,
-    run_all,
 )
+from stlreward.experiments.runner import run_all
 
 FUNCTION = "tests.experiments.test_runner:square"
 

@@ -23,17 +23,17 @@ import pytest
 
 from stlreward.cli.main import main
 from stlreward.experiments import arms
+from stlreward.experiments.backends import LocalBackend
 from stlreward.experiments.config import ConfigError, from_mapping
-from stlreward.experiments.registry import CaseStudy
-from stlreward.experiments.report import Metric, write_report
-from stlreward.experiments.runner import (
+from stlreward.experiments.records import (
     FAILED_FILE,
     RESULT_FILE,
     ExperimentError,
-    LocalBackend,
     RunContext,
     RunSpec,
 )
+from stlreward.experiments.registry import CaseStudy
+from stlreward.experiments.report import Metric, write_report
 from stlreward.experiments.stats import mean_ci
 from stlreward.experiments.sweep import (
     SUMMARY_FILE,
@@ -364,7 +364,7 @@ def test_a_killed_sweep_resumes_without_losing_or_duplicating_runs(tmp_path: Pat
         f"""
         import sys
         sys.path.insert(0, {str(ROOT)!r})
-        from stlreward.experiments.runner import LocalBackend
+        from stlreward.experiments.backends import LocalBackend
         from stlreward.experiments.sweep import run_sweep, sweep_from_mapping
         sweep = sweep_from_mapping({data!r})
         run_sweep(sweep, {str(tmp_path)!r}, backend=LocalBackend(2))

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from stlreward.cli.main import main
 from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import load_config
+from stlreward.experiments.records import RESULT_FILE, load_record
 from stlreward.experiments.report import read_csv
-from stlreward.experiments.runner import RESULT_FILE, load_record
 from stlreward.experiments.sweep_config import SWEEP_FILE, saved_sweep
 from tests.fuzz.utils import FUZZ, SMALL_FUZZ, outcome, refused
 
