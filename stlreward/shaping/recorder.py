@@ -59,6 +59,7 @@ from stlreward.errors import (
 from stlreward.semantics import Plan
 from stlreward.semantics.serial import by_value
 from stlreward.shaping._history import Batch, History
+from stlreward.shaping.baselines import EnvReward
 from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.protocol import Labeller, Shaper
 from stlreward.shaping.signals import SignalMap, SignalSource
@@ -185,6 +186,9 @@ class PartialSignalRecorder:
         self.sliding = bool(sliding)
         self.normalize = normalize
         self.terminal_reward = _checked_terminal_reward(shaper)
+        # EnvReward hands the environment's rewards on as they are: a NaN there comes from the
+        # environment (a diverged agent of a batch), and the other agents go on learning.
+        self._passes_env_rewards = isinstance(shaper, EnvReward)
         self.reset()
 
     def __getstate__(self) -> dict[str, Any]:
@@ -499,7 +503,11 @@ class PartialSignalRecorder:
             and cells.ndim == 1
             and rewards.shape[0] == cells.shape[0]
             and 1 <= rewards.shape[1] <= back + 1
-            and (math.isfinite(rewards.sum()) or np.isfinite(rewards).all())
+            and (
+                self._passes_env_rewards
+                or math.isfinite(rewards.sum())
+                or np.isfinite(rewards).all()
+            )
             and (not cells.size or back <= batch.run[cells].min())
         ):
             self._refuse_label(batch, cells, rewards, back)
