@@ -151,11 +151,12 @@ class CorruptRecordError(ExperimentError):
     the message names the file. The runner redoes such a run; reports refuse it."""
 
 
-def load_record(run_dir: Path) -> dict[str, Any] | None:
+def load_record(run_dir: Path, *, with_params: bool = False) -> dict[str, Any] | None:
     """The finished record of a run folder, or None if the run is not finished.
 
     Run folders are data: the record is checked to be what :func:`save_record` writes (an
-    object with a ``spec`` of an arm, a seed and params, and a ``result`` object).
+    object with a ``spec`` of an arm and a seed, and a ``result`` object; with
+    ``with_params``, as resuming needs, the spec's params too).
 
     Raises:
         CorruptRecordError: the file is not such a record (naming the file and what is wrong).
@@ -168,21 +169,23 @@ def load_record(run_dir: Path) -> dict[str, Any] | None:
         return None
     except (ValueError, UnicodeDecodeError) as error:  # JSONDecodeError is a ValueError
         raise CorruptRecordError(f"{path} is not valid JSON ({error})") from None
-    problem = _record_problem(record)
+    problem = _record_problem(record, with_params)
     if problem:
         raise CorruptRecordError(f"{path} is not a run's record: {problem}")
     return dict(record)
 
 
-def _record_problem(record: Any) -> str:
+def _record_problem(record: Any, with_params: bool) -> str:
     """What makes ``record`` other than a finished run's record ("" if nothing)."""
     if not isinstance(record, dict):
         return f"an object was expected, it holds {type(record).__name__}"
     spec, result = record.get("spec"), record.get("result")
     if not isinstance(spec, dict):
         return "no 'spec' object"
-    if not isinstance(spec.get("arm"), str) or not isinstance(spec.get("params"), dict):
-        return "its spec lacks an arm name or params"
+    if not isinstance(spec.get("arm"), str):
+        return "its spec lacks an arm name"
+    if (with_params or "params" in spec) and not isinstance(spec.get("params"), dict):
+        return "its spec lacks the run's params"
     seed = spec.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int):
         return f"its spec's seed is {seed!r}, not an integer"

@@ -108,7 +108,7 @@ def _prepare(
     for spec in specs:
         run_dir = out / spec.run_id
         try:
-            record = load_record(run_dir)
+            record = load_record(run_dir, with_params=True)
         except CorruptRecordError as error:  # data, not a verdict: run it again
             print(f"stlreward: {error}; running it again", file=sys.stderr)
             (run_dir / RESULT_FILE).unlink()

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from stlreward.cli.main import main
+from stlreward.experiments import arms
 from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import ConfigError, from_mapping
 from stlreward.experiments.records import RESULT_FILE, CorruptRecordError, ExperimentError
@@ -160,6 +161,11 @@ def test_a_bad_arm_is_refused_before_its_batch_runs():
     # Before, vanilla shared a batch with the unbuildable arm and failed with it.
     with pytest.raises(ConfigError, match="'bhnr_scaled' needs shaping.scales"):
         from_mapping(CartPoleConfig, {"arms": ["vanilla", "bhnr_scaled"]})
+
+
+def test_the_scaled_arm_without_scales_is_the_packages_error():
+    with pytest.raises(ConfigError, match="'bhnr_scaled' needs shaping.scales"):
+        arms.make_shaper("bhnr_scaled", CartPoleConfig().shaping, 0.02)
 
 
 def test_an_arms_typo_is_refused_by_a_users_case_study(tmp_path):
