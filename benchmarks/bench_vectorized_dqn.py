@@ -1,6 +1,6 @@
 """The cart-pole study's throughput: vectorised Double DQN against the Stable-Baselines3 path.
 
-Both paths run the study's own training function (``stlreward.experiments.cartpole``: Table I's
+Both paths run the study's own training function (``stlreward.studies.cartpole``: Table I's
 Double DQN, 4 arms, periodic evaluations and logs) in this process with one torch thread:
 
 * vectorised: every arm's ``seeds`` runs in one batch (``train_vectorized``: the 4 arms side by
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import torch
 
-from stlreward.experiments import cartpole
 from stlreward.experiments.arms import run_specs
 from stlreward.experiments.records import RunContext, RunSpec
+from stlreward.studies import cartpole
 
 STUDY = 10 * 4 * 50_000
 """Env steps of the paper's study: 10 seeds × 4 arms × 50k steps."""
@@ -64,7 +64,7 @@ def _peak_rss(agents: int, steps: int) -> float:
     code = (
         "import resource, sys, torch, tempfile; torch.set_num_threads(1)\n"
         "from pathlib import Path\n"
-        "from stlreward.experiments import cartpole\n"
+        "from stlreward.studies import cartpole\n"
         "from stlreward.experiments.arms import run_specs\n"
         "sys.path.insert(0, 'benchmarks')\n"
         "from bench_vectorized_dqn import _contexts\n"

@@ -40,14 +40,14 @@ from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stlreward.envs import QuadrotorVectorEnv  # noqa: E402
 from stlreward.envs.quadrotor_v0 import DT  # noqa: E402
 from stlreward.experiments import arms  # noqa: E402
-from stlreward.experiments.quadrotor import (  # noqa: E402
+from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback  # noqa: E402
+from stlreward.learners.ppo import PPOSettings, train_ppo_batch  # noqa: E402
+from stlreward.studies.quadrotor import (  # noqa: E402
     ENV_ID,
     SIGNALS,
     LearnerConfig,
     ShapingConfig,
 )
-from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback  # noqa: E402
-from stlreward.learners.ppo import PPOSettings, train_ppo_batch  # noqa: E402
 
 LEARNER = LearnerConfig()
 SHAPING = ShapingConfig()

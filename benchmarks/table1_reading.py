@@ -47,9 +47,9 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-from stlreward.experiments.cartpole import VanillaReward
 from stlreward.integrations.sb3.callbacks import EpisodeTargetSync
 from stlreward.integrations.sb3.dqn import DoubleDQN
+from stlreward.studies.cartpole import VanillaReward
 
 ENV_ID = "CartPole-v1"
 EVAL_SEEDS = list(range(10_000, 10_020))  # 20 fixed evaluation episodes

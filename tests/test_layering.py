@@ -1,11 +1,12 @@
 """Dependencies point one way, layer by layer.
 
     logic -> semantics -> monitor -> shaping -> integrations -> wrappers -> (envs, learners)
-          -> experiments -> cli
+          -> experiments -> studies -> cli
 
 A layer imports only the layers before it (and :mod:`stlreward.errors`); envs and learners stand
 side by side, and the environments import no other layer at all. The logic knows nothing of
-evaluation, the semantics nothing of rewards, and importing the package imports no RL library.
+evaluation, the semantics nothing of rewards, the experiment framework nothing of the case studies
+built on it, and importing the package imports no RL library.
 """
 
 from __future__ import annotations
@@ -27,12 +28,14 @@ ORDER = (
     "wrappers",
     "learners",
     "experiments",
+    "studies",
     "cli",
 )
 """The layers in order; each may import those before it (envs are apart, below experiments)."""
 ALLOWED = {layer: {"errors", *ORDER[: i + 1]} for i, layer in enumerate(ORDER)}
 ALLOWED["envs"] = {"envs", "errors"}  # plain Gymnasium environments: no spec, no reward
 ALLOWED["experiments"] |= {"envs"}
+ALLOWED["studies"] |= {"envs"}
 ALLOWED["cli"] |= {"envs"}
 
 

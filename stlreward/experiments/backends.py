@@ -22,7 +22,7 @@ Failures:
 * Ctrl-C cancels the tasks still pending or running; their folders stay unfinished.
 
 Example:
-    >>> from stlreward.experiments import cartpole
+    >>> from stlreward.studies import cartpole
     >>> from stlreward.experiments.backends import RayBackend
     >>> from stlreward.experiments.runner import run_all
     >>> specs = cartpole.CASE_STUDY.run_specs(cartpole.CartPoleConfig(seeds=3))

@@ -7,7 +7,7 @@ setting is a count, a size or a seed, so negative integers are refused, and so a
 infinite floats.
 
 Example:
-    >>> from stlreward.experiments.cartpole import CartPoleConfig
+    >>> from stlreward.studies.cartpole import CartPoleConfig
     >>> config = from_mapping(CartPoleConfig, {"seeds": 3, "learner": {"gamma": 0.99}})
     >>> config.seeds, config.learner.gamma, config.learner.buffer_size
     (3, 0.99, 2000)

@@ -54,8 +54,8 @@ class CaseConfig(Protocol):
 C = TypeVar("C", bound=CaseConfig)
 
 BUILT_IN = {
-    "cartpole": "stlreward.experiments.cartpole",
-    "quadrotor": "stlreward.experiments.quadrotor",
+    "cartpole": "stlreward.studies.cartpole",
+    "quadrotor": "stlreward.studies.quadrotor",
 }
 """The package's case studies by name: the module whose ``CASE_STUDY`` each is."""
 _REGISTERED: dict[str, CaseStudy[Any]] = {}

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import stlreward as sr
-from stlreward.experiments import cartpole
-from stlreward.experiments.cartpole import CartPoleConfig, EvaluationConfig
+from stlreward.studies import cartpole
+from stlreward.studies.cartpole import CartPoleConfig, EvaluationConfig
 
 
 class LinearController:

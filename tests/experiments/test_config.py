@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import ConfigError, from_mapping, load_config, to_mapping
+from stlreward.studies.cartpole import CartPoleConfig
 
 
 def test_defaults_are_the_papers_values() -> None:

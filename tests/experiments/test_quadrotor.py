@@ -16,18 +16,19 @@ import stlreward as sr
 from stlreward.cli.main import main
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import DT
-from stlreward.experiments import arms, quadrotor
+from stlreward.experiments import arms
 from stlreward.experiments._sb3 import steps_to_solve, summary
 from stlreward.experiments.config import ConfigError, from_mapping, load_config
-from stlreward.experiments.quadrotor import (
+from stlreward.experiments.records import NoRunsError
+from stlreward.experiments.report import TrainingCurve, _training_curves
+from stlreward.learners.ppo import PPOAgent
+from stlreward.studies import quadrotor
+from stlreward.studies.quadrotor import (
     EnvConfig,
     EvaluationConfig,
     LearnerConfig,
     QuadrotorConfig,
 )
-from stlreward.experiments.records import NoRunsError
-from stlreward.experiments.report import TrainingCurve, _training_curves
-from stlreward.learners.ppo import PPOAgent
 
 HOVER = 0.3446  # the motor command of hover speed, 1760 rad/s (docs/envs/quadrotor.md)
 CONFIGS = Path(__file__).parents[2] / "examples" / "configs"

@@ -16,10 +16,10 @@ import pytest
 
 from stlreward.cli.main import main
 from stlreward.experiments import arms
-from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import ConfigError, from_mapping
 from stlreward.experiments.records import RESULT_FILE, CorruptRecordError, ExperimentError
 from stlreward.experiments.sweep_config import sweep_from_mapping
+from stlreward.studies.cartpole import CartPoleConfig
 from tests.experiments.test_case_registry import CASE_STUDY, RandomConfig
 
 CORRUPTIONS = {

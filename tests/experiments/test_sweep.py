@@ -2,7 +2,7 @@
 
 This module is also a tiny case study (``CASE_STUDY``, sweep files name it by where it is) whose
 runs take milliseconds; worker processes and Ray tasks import its run function by name, as they
-import ``stlreward.experiments.cartpole``'s.
+import ``stlreward.studies.cartpole``'s.
 """
 
 from __future__ import annotations
@@ -242,7 +242,7 @@ def test_a_grid_over_the_mean_and_sum_semantics_builds_their_bhnr_shapers() -> N
     import numpy as np
 
     import stlreward as sr
-    from stlreward.experiments.cartpole import DT, SPEC
+    from stlreward.studies.cartpole import DT, SPEC
 
     data = {
         "experiment": "cartpole",

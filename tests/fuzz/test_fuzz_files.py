@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 from stlreward.cli.main import main
 from stlreward.cli.traces import read_trace
-from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import from_mapping
-from stlreward.experiments.quadrotor import QuadrotorConfig
+from stlreward.studies.cartpole import CartPoleConfig
+from stlreward.studies.quadrotor import QuadrotorConfig
 from tests.fuzz.utils import FUZZ, SMALL_FUZZ, outcome, refused
 
 names = st.sampled_from(

@@ -13,11 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stlreward.cli.main import main
-from stlreward.experiments.cartpole import CartPoleConfig
 from stlreward.experiments.config import load_config
 from stlreward.experiments.records import RESULT_FILE, load_record
 from stlreward.experiments.report import read_csv
 from stlreward.experiments.sweep_config import SWEEP_FILE, saved_sweep
+from stlreward.studies.cartpole import CartPoleConfig
 from tests.fuzz.utils import FUZZ, SMALL_FUZZ, outcome, refused
 
 # Cheap cases (a millisecond each): a larger budget, still seconds in all.

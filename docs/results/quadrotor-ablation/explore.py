@@ -28,10 +28,10 @@ import torch
 
 from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms
-from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import from_mapping
 from stlreward.learners.ppo import PPOTrainer
 from stlreward.shaping.normalize import ReturnStdRewards
+from stlreward.studies import quadrotor as q
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ import numpy as np
 import stlreward as sr
 from stlreward.envs.controllers import GeometricController
 from stlreward.envs.quadrotor_v0 import DT
-from stlreward.experiments import quadrotor as q
+from stlreward.studies import quadrotor as q
 
 
 class Hover:

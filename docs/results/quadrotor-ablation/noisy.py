@@ -19,9 +19,9 @@ import numpy as np
 import torch
 from offsets import offsets
 
-from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
+from stlreward.studies import quadrotor as q
 
 
 class Noisy:

@@ -36,9 +36,9 @@ import numpy as np
 import torch
 
 from stlreward.envs.quadrotor_v0 import DT
-from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
+from stlreward.studies import quadrotor as q
 
 LAST_SECOND = round(q.HOLD_TIME / DT)  # the steps over which hold is judged (200 at 200 Hz)
 YAW = 5  # observation index of the yaw angle (roll, pitch, yaw at 3, 4, 5)

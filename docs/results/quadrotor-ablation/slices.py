@@ -22,8 +22,8 @@ import numpy as np
 
 import stlreward as sr
 from stlreward.envs.quadrotor_v0 import DT
-from stlreward.experiments.quadrotor import SPEC
 from stlreward.shaping.statistics import top_level_conjunction
+from stlreward.studies.quadrotor import SPEC
 
 PARTIAL_LENGTH = 100
 

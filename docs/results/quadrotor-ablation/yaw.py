@@ -18,9 +18,9 @@ import numpy as np
 import torch
 
 from stlreward.envs.quadrotor_v0 import DT
-from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
+from stlreward.studies import quadrotor as q
 
 LAST_SECOND = round(q.HOLD_TIME / DT)
 YAW, YAW_RATE = 5, 11  # observation indices of the yaw angle and the body rate r

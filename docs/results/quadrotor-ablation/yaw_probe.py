@@ -23,9 +23,9 @@ import torch
 
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs._dynamics import quaternion_to_euler
-from stlreward.experiments import quadrotor as q
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
+from stlreward.studies import quadrotor as q
 
 YAW, YAW_RATE = 5, 11  # observation indices of the yaw angle and the body rate r
 TURN = np.array([-1.0, 1.0, -1.0, 1.0])  # M1..M4's share of a torque about +z

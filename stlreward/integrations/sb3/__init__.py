@@ -1,4 +1,5 @@
-"""Stable-Baselines3 integration (replay and rollout buffers, callbacks, learners).
+"""Stable-Baselines3 integration (replay and rollout buffers, callbacks, learners, and a
+batched Gymnasium vector env as SB3's ``VecEnv``).
 
 Needs the ``rl`` extra: ``pip install 'stlreward[rl]'``.
 """
@@ -22,6 +23,7 @@ from stlreward.integrations.sb3.buffers import (  # noqa: E402
 )
 from stlreward.integrations.sb3.callbacks import STLLoggerCallback  # noqa: E402
 from stlreward.integrations.sb3.dqn import DoubleDQN  # noqa: E402
+from stlreward.integrations.sb3.vec_env import SB3VecEnv  # noqa: E402
 
 __all__ = [
     "DoubleDQN",
@@ -31,4 +33,5 @@ __all__ = [
     "STLReplayBuffer",
     "STLRolloutBuffer",
     "STLRolloutCallback",
+    "SB3VecEnv",
 ]

@@ -58,7 +58,6 @@ from stlreward.envs.quadrotor_v0 import (
     worst_step_reward,
 )
 from stlreward.experiments import arms
-from stlreward.experiments._quadrotor_vec import SB3QuadrotorVecEnv
 from stlreward.experiments._sb3 import (
     EpisodeLog,
     PeriodicEvaluation,
@@ -88,6 +87,7 @@ from stlreward.experiments.report import (
 )
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
+from stlreward.integrations.sb3.vec_env import SB3VecEnv
 from stlreward.learners.batched import EnvSeeding, LearnerError, sub_env_seeds
 from stlreward.learners.ppo import PPOAgent, PPOSettings, PPOTrainer
 from stlreward.semantics import robustness
@@ -884,7 +884,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     # One batched simulator steps every worker, seeded as the vectorised learner seeds an
     # agent's sub-envs; its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
-    envs = SB3QuadrotorVecEnv(
+    envs = SB3VecEnv(
         training_env(learner.n_envs, config.env, learner.gamma),
         sub_env_seeds(spec.seed, learner.n_envs, learner.env_seeding),
     )
