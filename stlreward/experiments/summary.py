@@ -89,6 +89,8 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
     described = "; ".join(
         f"`{key}` = {', '.join(shown(v) for v in values)}" for key, values in grid.items()
     )
+    if not sweep.is_product:
+        described = f"{len(sweep.grids)} grids, each cell below with its own settings ({described})"
     lines = [
         f"# Sweep: {case.name}",
         "",
@@ -103,7 +105,8 @@ def summarize(root: str | Path, metrics: Sequence[str] | None = None) -> Path:
             " An arm that does not read a swept setting ran once for the cells that differ "
             "only there, and is shown in each of them."
         )
-    for key in grid:
+    # A setting's effect reads along the others only where the cells are one product.
+    for key in grid if sweep.is_product else ():
         if len({value_label(cell.values[key]) for cell in cells}) < 2:
             continue
         figure = _plot_sensitivity(

@@ -14,6 +14,19 @@ A sweep file (TOML) names the case study, the base settings of its config and th
     shaping.partial_length = [5, 15, 50]
     shaping.semantics = ["classical", "filtering"]
 
+A comparison whose arms need settings of their own (a semantics with the scaling and terminal
+reward it needs, a spec variant with fewer seeds) is not one product: ``[[grid]]`` tables list
+several grids, each with its own ``arms`` and ``seeds`` if it sets them, and the sweep's cells
+are those of every grid, in file order::
+
+    [[grid]]                     # the reference: the base settings, one cell
+    arms = ["vanilla"]
+
+    [[grid]]
+    arms = ["bhnr"]
+    seeds = 5
+    shaping.semantics = ["agm", "cumulative"]
+
 Every cell × arm × seed is one run (:class:`~stlreward.experiments.records.RunSpec`), tagged with
 the cell's values so that its folder name is readable and unique:
 ``bhnr__partial_length=15__semantics=filtering__seed3``. A setting is named by its last part
@@ -57,7 +70,9 @@ from stlreward.experiments.registry import CaseStudy
 
 __all__ = [
     "SWEEP_FILE",
+    "GRID_RUNS",
     "Cell",
+    "Grid",
     "Sweep",
     "SweepSettings",
     "load_sweep",
@@ -114,6 +129,30 @@ class Cell:
 
 
 @dataclasses.dataclass(frozen=True)
+class Grid:
+    """One grid of a ``[[grid]]`` sweep: the runs it overrides and the settings it sweeps.
+
+    Attributes:
+        runs: ``arms`` and/or ``seeds`` of this grid's cells, in place of the base's.
+        settings: each swept setting (dotted path) to its values, as the config converted them.
+    """
+
+    runs: Mapping[str, Any]
+    settings: Mapping[str, tuple[Any, ...]]
+
+    def to_json(self) -> dict[str, Any]:
+        """The grid as ``sweep.json`` holds it (pairs keep the settings' order)."""
+        return {
+            **self.runs,
+            "grid": [{"setting": k, "values": list(v)} for k, v in self.settings.items()],
+        }
+
+
+GRID_RUNS = ("arms", "seeds")
+"""What a grid of a ``[[grid]]`` sweep may set for its own cells instead of the base."""
+
+
+@dataclasses.dataclass(frozen=True)
 class Sweep:
     """A sweep, checked and resolved: its case study, base config, grid and cells."""
 
@@ -122,8 +161,18 @@ class Sweep:
     base: Any
     """the case study's config of the base settings"""
     grid: Mapping[str, tuple[Any, ...]]
-    """each swept setting (dotted path) to its values, as the config converted them"""
+    """each swept setting (dotted path) to its values, as the config converted them (over all
+    grids of a ``[[grid]]`` sweep, in the order they first appear)"""
     cells: tuple[Cell, ...]
+    grids: tuple[Grid, ...] = ()
+    """a ``[[grid]]`` sweep's grids, in file order; empty for a single ``[grid]``, whose cells
+    are the product of :attr:`grid`"""
+
+    @property
+    def is_product(self) -> bool:
+        """Whether the cells are one product of :attr:`grid`'s values (a single ``[grid]``), so
+        that each setting's effect can be read along the others."""
+        return not self.grids
 
     def cell_specs(self, cell: Cell) -> list[RunSpec]:
         """The runs of one cell: every arm × seed, tagged with the cell's values it reads.
@@ -135,8 +184,8 @@ class Sweep:
         names = setting_names(list(self.grid))
         specs = []
         for spec in self.case.run_specs(cell.config):
-            read = [key for key in self.grid if self.case.reads(spec.arm, key)]
-            params = _without(spec.params, [key for key in self.grid if key not in read])
+            read = [key for key in cell.values if self.case.reads(spec.arm, key)]
+            params = _without(spec.params, [key for key in cell.values if key not in read])
             tag = "__".join(_word(names[key], cell.values[key]) for key in read)
             specs.append(dataclasses.replace(spec, params=params, tag=tag))
         return specs
@@ -154,6 +203,7 @@ class Sweep:
             # pairs, not a mapping: JSON files here are written with sorted keys, and the
             # grid's order is the order of the run ids' words and of the summary's cells
             "grid": [{"setting": key, "values": list(values)} for key, values in self.grid.items()],
+            **({"grids": [group.to_json() for group in self.grids]} if self.grids else {}),
         }
 
     def backend(
@@ -214,7 +264,14 @@ def sweep_from_mapping(data: Mapping[str, Any], where: str = "sweep") -> Sweep:
     """
     data = dict(data)
     base_data, grid_data = data.pop("base", {}), data.pop("grid", {})
-    for name, table in (("base", base_data), ("grid", grid_data)):
+    tables = [("base", base_data)]
+    if isinstance(grid_data, list):
+        if not grid_data:
+            raise ConfigError(f"{where}: [[grid]] lists no grid")
+        tables += [(f"grid {i + 1}", table) for i, table in enumerate(grid_data)]
+    else:
+        tables.append(("grid", grid_data))
+    for name, table in tables:
         if not isinstance(table, Mapping):
             raise ConfigError(f"{where}: {name} must be a table, received {table!r}")
     known = [f.name for f in dataclasses.fields(SweepSettings)] + ["base", "grid"]
@@ -224,13 +281,51 @@ def sweep_from_mapping(data: Mapping[str, Any], where: str = "sweep") -> Sweep:
     settings = from_mapping(SweepSettings, data, where)
     case = registry.get(settings.experiment)
     base = _config(case.config_class, base_data, f"{where}: base")
+    if not isinstance(grid_data, list):
+        grid = _settings(case.config_class, base_data, grid_data, where)
+        return Sweep(settings, case, base, grid, _cells(case.config_class, base_data, grid, where))
+    grids: list[Grid] = []
+    cells: list[Cell] = []
+    union: dict[str, list[Any]] = {}
+    seen: dict[str, int] = {}  # a cell's tag: the grid that has it
+    for number, table in enumerate(grid_data, start=1):
+        here = f"{where}: grid {number}"
+        runs = {key: table[key] for key in GRID_RUNS if key in table}
+        rest = {key: value for key, value in table.items() if key not in GRID_RUNS}
+        grid_base = _with(base_data, runs)
+        group = Grid(runs, _settings(case.config_class, grid_base, rest, here))
+        grids.append(group)
+        for cell in _cells(case.config_class, grid_base, group.settings, here):
+            if cell.tag in seen:
+                raise ConfigError(
+                    f"{here}: two grids give a cell the same settings ({cell.tag or 'the base'},"
+                    f" as grid {seen[cell.tag]} does); their runs would share folders: merge them"
+                )
+            seen[cell.tag] = number
+            cells.append(cell)
+        for key, values in group.settings.items():
+            known = union.setdefault(key, [])
+            labels = {value_label(value) for value in known}
+            known += [value for value in values if value_label(value) not in labels]
+    union_grid = {key: tuple(values) for key, values in union.items()}
+    return Sweep(settings, case, base, union_grid, tuple(cells), tuple(grids))
+
+
+def _settings(
+    config_class: type[Any], base_data: Mapping[str, Any], table: Mapping[str, Any], where: str
+) -> dict[str, tuple[Any, ...]]:
+    """One grid's swept settings, checked against the config and converted as it reads them."""
     grid: dict[str, tuple[Any, ...]] = {}
-    for key, values in _flatten(grid_data, where).items():
-        _check_key(case.config_class, key, where)
+    flat = _flatten(table, where)
+    for key, values in flat.items():
+        _check_key(config_class, key, where)
         if _lookup(base_data, key) is not _MISSING:
             raise ConfigError(f"{where}: {key} is set in both base and grid; keep one")
-        grid[key] = _converted(case.config_class, base_data, key, values, where)
-    return Sweep(settings, case, base, grid, _cells(case.config_class, base_data, grid, where))
+        # with the grid's other settings at their first values: settings valid only together
+        # (a semantics and the scales it needs) are converted together
+        others = {other: first for other, (first, *_) in flat.items() if other != key}
+        grid[key] = _converted(config_class, _with(base_data, others), key, values, where)
+    return grid
 
 
 def _flatten(grid: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, list[Any]]:
@@ -409,6 +504,16 @@ def saved_sweep(root: Path) -> Sweep:
         grid = {item["setting"]: item["values"] for item in info.pop("grid")}
         # the resolved base holds every setting, the swept ones too
         base = _without(info.pop("base"), list(grid))
+        grids = info.pop("grids", None)
+        if grids is not None:
+            # each grid's own arms and seeds override the base's, as in the file
+            grid = [
+                {
+                    **{key: group[key] for key in GRID_RUNS if key in group},
+                    **{item["setting"]: item["values"] for item in group["grid"]},
+                }
+                for group in grids
+            ]
     except (AttributeError, KeyError, TypeError) as error:  # data, not code: named, not a trace
         raise ExperimentError(
             f"{path} is not a sweep's record (its grid or base is missing or malformed: "

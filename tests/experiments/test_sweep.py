@@ -159,6 +159,61 @@ def test_every_cell_arm_and_seed_is_a_run_tagged_with_its_cell() -> None:
     assert params["steps"] == 4  # the base settings, in every cell
 
 
+def test_several_grids_are_their_cells_each_with_its_own_arms_and_seeds() -> None:
+    grids = [
+        {"arms": ["plain"]},
+        {"arms": ["shaped"], "seeds": 1, "rate": [0.5, 2]},
+        {"arms": ["shaped"], "learner": {"width": [3]}},
+    ]
+    sweep = sweep_from_mapping(tiny(grids, seeds=2))  # type: ignore[arg-type]
+    assert not sweep.is_product
+    assert [cell.tag for cell in sweep.cells] == ["", "rate=0.5", "rate=2.0", "width=3"]
+    assert [spec.run_id for spec in sweep.run_specs()] == [
+        "plain__seed0",
+        "plain__seed1",
+        "shaped__rate=0.5__seed0",  # that grid's one seed
+        "shaped__rate=2.0__seed0",
+        "shaped__width=3__seed0",
+        "shaped__width=3__seed1",
+    ]
+    specs = {spec.run_id: spec for spec in sweep.run_specs()}
+    assert specs["shaped__width=3__seed1"].params["rate"] == 1.0  # the base's, not swept here
+    assert specs["shaped__width=3__seed1"].params["learner"]["width"] == 3
+    assert dict(sweep.grid) == {"rate": (0.5, 2.0), "learner.width": (3,)}
+
+
+def test_grids_that_give_two_cells_the_same_settings_are_refused() -> None:
+    with pytest.raises(ConfigError, match="grid 3: two grids give a cell the same settings"):
+        sweep_from_mapping(tiny([{"rate": [1]}, {"rate": [2]}, {"rate": [1]}]))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="grid 2: rate is set in both base and grid"):
+        sweep_from_mapping(tiny([{"arms": ["plain"]}, {"rate": [2]}], rate=3.0))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="lists no grid"):
+        sweep_from_mapping(tiny([]))  # type: ignore[arg-type]
+
+
+def test_a_sweep_of_several_grids_runs_resumes_and_summarises(tmp_path: Path) -> None:
+    grids = [{"arms": ["plain"]}, {"arms": ["shaped"], "seeds": 1, "rate": [0.5, 2]}]
+    sweep = sweep_from_mapping(tiny(grids, seeds=2))  # type: ignore[arg-type]
+    run_sweep(sweep, tmp_path, quiet=True)
+    assert finished(tmp_path) == [
+        "plain__seed0",
+        "plain__seed1",
+        "shaped__rate=0.5__seed0",
+        "shaped__rate=2.0__seed0",
+    ]
+    result = json.loads((tmp_path / "shaped__rate=2.0__seed0" / RESULT_FILE).read_text())
+    assert result["result"]["score"] == 1 * 2.0 * 1.0 * 2 + 1
+    stamps = {p: p.stat().st_mtime_ns for p in tmp_path.glob(f"*/{RESULT_FILE}")}
+    run_sweep(sweep, tmp_path, quiet=True)  # the same sweep again: nothing is redone
+    assert all(p.stat().st_mtime_ns == stamp for p, stamp in stamps.items())
+    text = summarize(tmp_path).read_text()
+    assert "Finished runs: 4 of 4" in text
+    assert "2 grids" in text
+    assert "sensitivity-" not in text  # not a product: no setting's effect along the others
+    for tag in ("base settings", "rate=0.5", "rate=2.0"):
+        assert f"### {tag}\n" in text
+
+
 def test_dotted_and_nested_grid_keys_are_the_same_sweep() -> None:
     nested = sweep_from_mapping(tiny({"learner": {"width": [2, 3]}}))
     dotted = sweep_from_mapping(tiny({"learner.width": [2, 3]}))
