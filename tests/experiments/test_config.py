@@ -98,7 +98,7 @@ CONFIGS = Path(__file__).parents[2] / "examples" / "configs"
 @pytest.mark.parametrize("path", sorted(CONFIGS.rglob("*.toml")), ids=str)
 def test_every_example_config_loads_as_its_case_studys_config(path: Path) -> None:
     """The configs behind the results pages stay loadable as the config classes change; each
-    is named after its case study (``quadrotor_final.toml``, ``cartpole_semantics/agm.toml``)."""
+    is named after its case study (``quadrotor_design.toml``, ``cartpole_semantics/agm.toml``)."""
     from stlreward.experiments import registry
 
     case = registry.get(path.relative_to(CONFIGS).parts[0].split("_")[0])

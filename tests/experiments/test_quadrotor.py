@@ -182,11 +182,11 @@ def test_bad_config_is_a_clear_error(data: dict[str, object], message: str) -> N
 
 @pytest.mark.parametrize(
     "path",
-    [CONFIGS / "quadrotor_v15.toml", RESULTS / "quadrotor-config.json"],
+    [CONFIGS / "quadrotor_design.toml", RESULTS / "quadrotor-config.json"],
     ids=["toml", "results-json"],
 )
 def test_the_design_config_file_is_the_learning_design(path: Path) -> None:
-    """``quadrotor_v15.toml`` writes out LEARNING_DESIGN (with its budget and model selection,
+    """``quadrotor_design.toml`` writes out LEARNING_DESIGN (with its budget and model selection,
     which are not part of the design), and the results page's resolved config is its run.
     That run drew its sub-envs' seeds as SB3 does (``env_seeding = "offset"``), which is how
     runs are seeded, not part of the design; new runs of the design have streams of their own.
