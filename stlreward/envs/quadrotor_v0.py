@@ -486,7 +486,7 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
       ``max_episode_steps`` at registration.
     * Termination: on ground contact if ``terminate_on_collision=True``. The default is
       ``False``: the rewards are negative, so an episode that ends on a crash makes crashing
-      the cheapest way out (design.md, "Termination and evaluation"). Without termination a
+      the cheapest way out (docs/design.md, "Termination and evaluation"). Without termination a
       crashed quadrotor lies on the ground, keeps collecting the distance penalty until the
       time limit, and may take off again.
 

@@ -65,7 +65,7 @@ def steps_to_solve(
 ) -> float | None:
     """The ``step`` of the first of ``consecutive`` evaluations in a row with ``key >= threshold``.
 
-    One good evaluation can be luck (design.md: single evaluations swing widely), so solving
+    One good evaluation can be luck (docs/design.md: single evaluations swing widely), so solving
     takes several in a row. None if the runs never did (:func:`efficiency.first_step`).
     """
     steps = np.array([row["step"] for row in rows])

@@ -1,6 +1,6 @@
 """Reward normalisation: the same shaped rewards on another scale, as an option of delivery.
 
-Rewards on different scales change the optimisation itself (design.md: Q-values near 20 for the
+Rewards on different scales change the optimisation itself (docs/design.md: Q-values near 20 for the
 vanilla cart-pole reward, near 1–6 for filtering BHNR). Any shaper's rewards can be rescaled
 where they are delivered (:class:`~stlreward.shaping.PartialSignalRecorder`'s ``normalize``, and
 the SB3 buffers' ``normalize``), so a comparison can answer whether scale, not shape, explains a

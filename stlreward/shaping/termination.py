@@ -2,7 +2,7 @@
 
 Negative rewards and early termination do not mix: where per-step rewards are mostly negative
 (classical robustness), an episode that can end early makes ending early attractive, and an
-agent learns to fall (design.md, "Termination and evaluation"). Every shaper therefore states
+agent learns to fall (docs/design.md, "Termination and evaluation"). Every shaper therefore states
 what the *terminating* step earns, through its ``terminal_reward`` option:
 
 * ``"worst"`` (the default of :class:`~stlreward.shaping.BHNR` and

@@ -12,6 +12,9 @@ import pytest
 
 import stlreward as sr
 
+# each test runs an example's training loop: the slow tier
+pytestmark = pytest.mark.slow
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 pytest.importorskip("torch")

@@ -23,6 +23,9 @@ from stlreward.experiments.records import FAILED_FILE, RESULT_FILE, ExperimentEr
 from stlreward.experiments.sweep import run_sweep, sweep_from_mapping
 from tests.experiments.test_sweep import ROOT, finished, tiny
 
+# the Ray backend starts Ray instances (seconds each): the slow tier
+pytestmark = pytest.mark.slow
+
 FOUR_CELLS = {"rate": [1, 2], "learner.width": [2, 3]}
 
 

@@ -263,7 +263,7 @@ def test_the_dsl_builds_the_past_operators() -> None:
 
 
 def test_deep_nesting_parses_prints_and_hashes() -> None:
-    """Issue 12 item 10: no RecursionError at any depth (parser, str, repr, hash, ==)."""
+    """No RecursionError at any depth (parser, str, repr, hash, ==)."""
     deep = parse("G(" * 5000 + "x<1" + ")" * 5000)
     node = deep
     for _ in range(5000):
@@ -291,7 +291,7 @@ def test_long_chains_parse_print_and_hash() -> None:
 
 @pytest.mark.parametrize("name", sorted(KEYWORDS))
 def test_keywords_cannot_name_signals(name: str) -> None:
-    """Issue 12 item 11: `F` (force), `U` (input), `true`, `abs`, ... would not parse back."""
+    """`F` (force), `U` (input), `true`, `abs`, ... would not parse back."""
     with pytest.raises(FormulaError, match=f"{name!r} is a keyword"):
         sr.signal(name)
     with pytest.raises(FormulaError, match="is a keyword"):

@@ -1,4 +1,4 @@
-"""A naive evaluator written straight from design.md's definitions: loops over t, no kernels.
+"""A naive evaluator written straight from docs/design.md's definitions: loops over t, no kernels.
 
 The oracle for the filtering and smooth semantics (classical is held to rtamt as well) and for
 user-defined algebras.

@@ -1,6 +1,6 @@
 """Classical robustness equals rtamt 0.4.10's offline discrete-time monitor, exactly, ±inf included.
 
-rtamt is the reference that design.md names; `str(phi)` is rtamt syntax, so the same text goes
+rtamt is the reference that docs/design.md names; `str(phi)` is rtamt syntax, so the same text goes
 to both tools. Three kinds of cases: rtamt's own test vectors (tests/semantics/rtamt_cases.py),
 random formulas over the whole language, and random unparenthesised texts (precedence).
 """

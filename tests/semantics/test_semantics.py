@@ -288,7 +288,7 @@ def test_constant_formulas() -> None:
 
 @pytest.mark.parametrize("semantics", ["classical", "filtering"])
 def test_deep_and_long_formulas_evaluate(semantics: str) -> None:
-    """Issue 12 item 10: a 3000-term `and` chain and 5000 nested G evaluate, no RecursionError."""
+    """A 3000-term `and` chain and 5000 nested G evaluate, no RecursionError."""
     x = {"x": np.arange(5.0)}
     chain = sr.parse(" and ".join(f"x > {i}" for i in range(3000)))
     # min (classical) and product (filtering, 0/1 values) of the chain: its last term decides

@@ -1,4 +1,4 @@
-"""Input guards of issue 12 that sit in the semantics: complex signals, dt outside the cache."""
+"""Input guards of the semantics: complex signals, dt outside the cache."""
 
 from __future__ import annotations
 

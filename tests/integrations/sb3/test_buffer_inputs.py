@@ -1,4 +1,4 @@
-"""The SB3 buffers on the inputs that used to go silently wrong (issue 12): NaN entries the spec
+"""The SB3 buffers on inputs that could go silently wrong: NaN entries the spec
 never reads, optimize_memory_usage, reloaded models, saved buffers, Discrete and Dict spaces,
 bad signal maps. Rewards are recomputed with ``BHNR.rewards`` of each slice
 (``tests/shaping/utils.segment_rewards``)."""
