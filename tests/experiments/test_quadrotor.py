@@ -21,7 +21,7 @@ from stlreward.experiments._sb3 import steps_to_solve, summary
 from stlreward.experiments.config import ConfigError, from_mapping, load_config
 from stlreward.experiments.records import NoRunsError
 from stlreward.experiments.report import TrainingCurve, _training_curves
-from stlreward.learners.ppo import PPOAgent
+from stlreward.learners.ppo import PPOAgent, PPOTrainer
 from stlreward.studies import quadrotor
 from stlreward.studies.quadrotor import (
     EnvConfig,
@@ -623,16 +623,17 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     quadrotor.CASE_STUDY.run_experiment(config, straight, quiet=True)
 
-    monkeypatch.setattr(quadrotor, "CHECKPOINT_EVERY_S", 0.0)  # a checkpoint before each rollout
-    update, calls = quadrotor.PPOTrainer.update, []
+    # a checkpoint before each rollout
+    monkeypatch.setattr(quadrotor.training, "CHECKPOINT_EVERY_S", 0.0)
+    update, calls = PPOTrainer.update, []
 
-    def killed_in_the_third(trainer: quadrotor.PPOTrainer, rollout: object) -> object:
+    def killed_in_the_third(trainer: PPOTrainer, rollout: object) -> object:
         calls.append(trainer.num_timesteps)
         if len(calls) == 3 and not hasattr(trainer, "survived"):
             raise RuntimeError("killed")
         return update(trainer, rollout)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(quadrotor.PPOTrainer, "update", killed_in_the_third)
+    monkeypatch.setattr(PPOTrainer, "update", killed_in_the_third)
     with pytest.raises(NoRunsError):  # every run of the batch failed
         quadrotor.CASE_STUDY.run_experiment(config, resumed, quiet=True)
     run = resumed / "bhnr__seed1"
@@ -640,7 +641,7 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
     assert not (run / "result.json").exists()
     assert (resumed / "bhnr__seed0" / "checkpoint.pkl").exists()
     calls.clear()
-    monkeypatch.setattr(quadrotor.PPOTrainer, "survived", True, raising=False)
+    monkeypatch.setattr(PPOTrainer, "survived", True, raising=False)
     quadrotor.CASE_STUDY.run_experiment(config, resumed, quiet=True)
     assert calls == [768, 1024]  # the first two updates came from the checkpoint
 

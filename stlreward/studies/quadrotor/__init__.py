@@ -1,6 +1,7 @@
-"""Case study 2 (paper, Sec. V-B): quadrotor goal reaching with PPO, STL-shaped against vanilla.
+"""Case study 2 (paper, Sec. V-B): quadrotor position control with PPO, STL-shaped against vanilla.
 
-See :mod:`stlreward.studies.quadrotor.training` for its arms and logs."""
+Every arm trains the same learner (PPO, Table II) with the same hyperparameters on
+``stlreward/Quadrotor-v0``; only the reward the learner sees differs:
 
 * ``vanilla``: the env's own reward, the paper's eq. (6) (Hwangbo et al.).
 * ``bhnr``: BHNR rewards of spec (7), ``G(F[0,5](‖x − g‖ ≤ 0.05) ∧ ‖θ̇‖ ≤ 5°/s)``, classical
@@ -43,29 +44,52 @@ from stlreward.studies.quadrotor.config import (
     LearnerConfig,
     QuadrotorConfig,
     ShapingConfig,
+    learning_design,
+)
+from stlreward.studies.quadrotor.evaluation import (
     episode_metrics,
     evaluate,
-    learning_design,
     reference_result,
     rollout,
-    train,
-    write_quadrotor_report,
+    training_env,
 )
+from stlreward.studies.quadrotor.report import METRICS, PANELS, TRAINING, write_quadrotor_report
+from stlreward.studies.quadrotor.task import ARMS, ENV_ID, GOAL_RADIUS, HOLD_TIME, SIGNALS, SPEC
+from stlreward.studies.quadrotor.training import train
 
 __all__ = [
     "ARMS",
     "CASE_STUDY",
+    "ENV_ID",
+    "GOAL_RADIUS",
+    "HOLD_TIME",
     "EnvConfig",
     "EvaluationConfig",
+    "LEARNING_DESIGN",
     "LearnerConfig",
     "QuadrotorConfig",
+    "SIGNALS",
+    "SPEC",
     "ShapingConfig",
-    "LEARNING_DESIGN",
-    "evaluate",
     "episode_metrics",
+    "evaluate",
     "learning_design",
     "reference_result",
     "rollout",
     "train",
+    "training_env",
     "write_quadrotor_report",
 ]
+
+CASE_STUDY = CaseStudy(
+    name="quadrotor",
+    config_class=QuadrotorConfig,
+    train=train,
+    report=write_quadrotor_report,
+    metrics=METRICS,
+    panels=PANELS,
+    training=TRAINING,
+    reads=arms.reads,
+    known_arms=arms.KNOWN_ARMS,
+)
+"""The case study (the registry's ``"quadrotor"``)."""

@@ -1,0 +1,452 @@
+"""The quadrotor study's settings (:class:`QuadrotorConfig` and its sections), with the checks
+across sections, and the learning design (:data:`LEARNING_DESIGN`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+from stlreward.envs.quadrotor_v0 import (
+    DT,
+    TaskOptions,
+    worst_step_reward,
+)
+from stlreward.experiments import arms
+from stlreward.experiments.config import (
+    ConfigError,
+    EvaluationSchedule,
+    from_mapping,
+)
+from stlreward.learners.batched import EnvSeeding, LearnerError
+from stlreward.learners.ppo import PPOSettings
+from stlreward.studies.quadrotor.task import POLICY_HIDES, SIGNALS, SPEC
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """PPO: Table II of the paper; what it leaves open is SB3's default."""
+
+    gamma: float = 0.95
+    """discount factor (Table II)"""
+    learning_rate: float = 1e-3
+    """Adam learning rate (Table II); the start of the schedule if ``learning_rate_end``"""
+    learning_rate_end: float | None = None
+    """None: a constant learning rate (Table II); a value: the rate goes linearly from
+    ``learning_rate`` to this over the run's ``steps`` (SB3's ``LinearSchedule``)"""
+    vf_coef: float = 0.5
+    """value loss coefficient (Table II)"""
+    ent_coef: float = 0.01
+    """entropy coefficient (Table II)"""
+    max_grad_norm: float = 0.5
+    """gradient norm clip (Table II)"""
+    n_envs: int = 4
+    """parallel workers, each an env collecting rollouts (Table II)"""
+    n_steps: int = 100
+    """rollout length per worker (Table II): 4 × 100 = 400 steps per update"""
+    batch_size: int = 32
+    """minibatch (Table II); 400 is not a multiple, so each epoch ends with one of 16"""
+    clip_range: float = 0.2
+    """PPO's clipping parameter ±ε (Table II)"""
+    n_epochs: int = 10
+    """epochs per update (SB3's default; Table II does not say)"""
+    gae_lambda: float = 0.95
+    """GAE λ (SB3's default; Table II does not say)"""
+    net_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the separate tanh policy and value MLPs (SB3's default)"""
+    log_std_init: float = 0.0
+    """initial log standard deviation of the Gaussian policy (SB3's default: std 1, the whole
+    action box)"""
+    use_sde: bool = False
+    """generalised state-dependent exploration (SB3's ``use_sde``): the action noise is a
+    linear function of the policy's last hidden layer, its weights drawn again every
+    ``sde_sample_freq`` steps, instead of white noise at every 5-ms step"""
+    sde_sample_freq: int = 0
+    """with ``use_sde``: steps between draws of the noise weights (0: once per rollout)"""
+    normalize_observations: bool = False
+    """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
+    observations only; the STL arms still read the raw signals)"""
+    normalize_rewards: bool = False
+    """every arm's rewards divided by the running standard deviation of their discounted
+    return, per sub-environment (:class:`~stlreward.shaping.normalize.ReturnStdRewards`, the
+    rule of Gymnasium's ``NormalizeReward``): reward (6) and robustness values on one scale"""
+    reward_norm_memory: int | None = None
+    """None: that standard deviation weighs every step since the start alike (Gymnasium's
+    rule); n: it forgets, weighing about the last n steps of each sub-environment, so that the
+    first episodes' crashes stop setting the scale once the policy flies"""
+    policy_inputs: Literal["all", "relative", "heading"] = "all"
+    """``"all"``: the policy sees the whole observation; ``"relative"``: not the absolute
+    position nor the goal (observation values 0–2 and 12–14), only the goal relative to the
+    position (needs ``env.extended_observation``), so that where it holds still cannot depend
+    on where in the room the goal is; ``"heading"``: nor the world-frame velocity (values
+    6–8), which it reads in the heading frame instead (needs ``env.heading_frame``), so that
+    what it does about an offset cannot depend on its yaw either; the value network still
+    sees everything"""
+    error_integral_scale: Literal["running", "clip"] = "running"
+    """how ``normalize_observations`` scales ``env.error_integral``'s three values:
+    ``"running"``, by their running statistics like every other feature; ``"clip"``, divided by
+    their clip (``env.error_integral`` · 1 s) into ± 1. The integral is 0 wherever the quadrotor
+    is farther from its goal than its radius, most training steps, so its running std ends near
+    1 mm s and a policy that first dwells near a goal sees those inputs jump to the clip
+    (candidate v9 in docs/results/quadrotor-history.md)"""
+    implementation: Literal["vectorized", "sb3"] = "vectorized"
+    """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
+    ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
+    env_seeding: EnvSeeding = "independent"
+    """how a run's sub-envs are seeded from its seed
+    (:func:`~stlreward.learners.batched.sub_env_seeds`): ``"independent"`` streams of their
+    own per run; ``"offset"``, SB3's ``make_vec_env`` (sub-env j gets seed + j), which runs of
+    nearby seeds share (the scheme of the results published before independent streams)"""
+
+    def __post_init__(self) -> None:
+        if self.implementation not in ("vectorized", "sb3"):
+            raise ConfigError(
+                f"learner.implementation must be 'vectorized' or 'sb3', received "
+                f"{self.implementation!r}"
+            )
+        if self.policy_inputs != "all" and self.implementation == "sb3":
+            raise ConfigError(
+                f"learner.policy_inputs = {self.policy_inputs!r} needs the vectorized learner"
+            )
+        if self.reward_norm_memory is not None and not self.normalize_rewards:
+            raise ConfigError("learner.reward_norm_memory needs learner.normalize_rewards = true")
+        if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
+            raise ConfigError(
+                "learner.normalize_observations and normalize_rewards are implemented by the "
+                "vectorized learner only"
+            )
+        try:  # the learner's own checks (gamma in [0, 1], a positive learning rate, ...)
+            self.ppo_settings()
+        except LearnerError as error:
+            raise ConfigError(f"learner: {error}") from None
+
+    def ppo_settings(self, fixed_scales: tuple[tuple[int, float], ...] = ()) -> PPOSettings:
+        """The vectorised learner's settings: the same PPO as the SB3 path's (with the
+        observation features that ``fixed_scales`` scales, from the env's layout)."""
+        return PPOSettings(
+            learning_rate=self.learning_rate,
+            learning_rate_end=self.learning_rate_end,
+            n_envs=self.n_envs,
+            n_steps=self.n_steps,
+            batch_size=self.batch_size,
+            n_epochs=self.n_epochs,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            clip_range=self.clip_range,
+            ent_coef=self.ent_coef,
+            vf_coef=self.vf_coef,
+            max_grad_norm=self.max_grad_norm,
+            normalize_observations=self.normalize_observations,
+            log_std_init=self.log_std_init,
+            use_sde=self.use_sde,
+            sde_sample_freq=self.sde_sample_freq,
+            pi_arch=self.net_arch,
+            vf_arch=self.net_arch,
+            policy_ignores=POLICY_HIDES[self.policy_inputs],
+            fixed_scales=fixed_scales,
+            env_seeding=self.env_seeding,
+        )
+
+
+@dataclass(frozen=True)
+class ShapingConfig:
+    """The STL arms' rewards."""
+
+    spec: str = SPEC
+    """spec (7) of the paper"""
+    semantics: str = "classical"
+    """the paper monitors spec (7) with the classical quantitative semantics"""
+    partial_length: int = 100
+    """τ_p, steps per partial signal (Table II); dividing n_steps keeps every slice full"""
+    past_window: int = 100
+    """w of the past_window baseline"""
+    terminal_reward: float = -1210.0
+    """reward of a terminating step for bhnr and past_window (never used unless
+    env.terminate_on_collision): −60.5 / (1 − γ), the worst rate margin's discounted return"""
+    scales: dict[str, float] = field(default_factory=dict)
+    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
+    is divided by its signals' scale (e.g. ``{pos = 0.05, omega = 0.0873}``: metres of the
+    goal radius, rad/s of the 5°/s bound), so conjuncts in different units weigh alike"""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment, the same for every arm."""
+
+    terminate_on_collision: bool = False
+    """end an episode on ground contact; off, so crashing is never a way out of bad rewards"""
+    action_scale: float | None = None
+    """None: actions span the rotor speed range (Table II's literal reading); s: rotor speed
+    ω_hover (1 + s a), a band around hover"""
+    max_distance: float | None = None
+    """end an episode farther than this from the goal [m] (None: never)"""
+    max_speed: float | None = None
+    """end an episode faster than this [m/s] (None: never)"""
+    extended_observation: bool = False
+    """append the goal relative to the position and the rotor speeds to the 16 values"""
+    near_goal_error: float | None = None
+    """a radius r [m]: append (goal − position) / r, each axis clipped to [-1, 1]: the last r
+    of the approach over the whole input range of the policy (None: not)"""
+    error_integral: float | None = None
+    """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
+    each axis clipped to ± r · 1 s (None: not)"""
+    heading_frame: bool = False
+    """the appended goal-relative values (goal − position, the near-goal error, the error
+    integral) in the heading frame (the world frame turned about z by the yaw), and the
+    velocity in that frame appended after the rotor speeds; the paper's 16 stay as they are"""
+    curriculum_steps: int = 0
+    """goal curriculum for training (never for evaluation): over the first this many env steps
+    per run, each new episode's goal lies at a fraction of its drawn offset from the start that
+    grows linearly from curriculum_start to 1 (0: no curriculum)"""
+    curriculum_start: float = 0.1
+    """the curriculum's first fraction, in (0, 1]"""
+    near_goal_share: float = 0.0
+    """the share of training episodes (never evaluation ones) whose goal lies at
+    ``near_goal_scale`` of its drawn offset from the start: episodes that begin beside their
+    goal, where a policy learns to hold it, throughout training"""
+    near_goal_scale: float = 0.05
+    """the near-goal episodes' fraction of the offset, in (0, 1] (0.05: within 9 cm)"""
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.near_goal_share <= 1 and 0 < self.near_goal_scale <= 1):
+            raise ConfigError(
+                "env.near_goal_share must be in [0, 1] and env.near_goal_scale in (0, 1], "
+                f"received {self.near_goal_share} and {self.near_goal_scale}"
+            )
+        if self.heading_frame and not self.extended_observation:
+            raise ConfigError("env.heading_frame needs env.extended_observation = true")
+        if self.curriculum_steps < 0 or not 0 < self.curriculum_start <= 1:
+            raise ConfigError(
+                "env.curriculum_steps must be >= 0 and env.curriculum_start in (0, 1], "
+                f"received {self.curriculum_steps} and {self.curriculum_start}"
+            )
+
+    def goal_scale(self, step: int) -> float:
+        """The curriculum's fraction after ``step`` env steps of a run (1 without one).
+
+        Example:
+            >>> EnvConfig(curriculum_steps=1000, curriculum_start=0.25).goal_scale(500)
+            0.625
+        """
+        if step >= self.curriculum_steps:
+            return 1.0
+        start = self.curriculum_start
+        return start + (1.0 - start) * step / self.curriculum_steps
+
+    def task(self, gamma: float) -> TaskOptions:
+        """The env's task options. With both bounds set, a terminating step's reward (6) is the
+        worst reward (6) inside them discounted over all later steps, so that for the vanilla
+        arm no episode end is ever better than staying."""
+        bounded = self.max_distance is not None and self.max_speed is not None
+        terminal = (
+            worst_step_reward(self.max_distance, self.max_speed) / (1.0 - gamma)  # type: ignore[arg-type]
+            if bounded
+            else None
+        )
+        return TaskOptions(
+            action_scale=self.action_scale,
+            max_distance=self.max_distance,
+            max_speed=self.max_speed,
+            terminal_reward=terminal,
+            extended_observation=self.extended_observation,
+            near_goal_error=self.near_goal_error,
+            error_integral=self.error_integral,
+            heading_frame=self.heading_frame,
+        )
+
+
+@dataclass(frozen=True)
+class EvaluationConfig(EvaluationSchedule):
+    """Deterministic evaluation on fixed, held-out goals (the same starts and goals for all)."""
+
+    every: int = 50_000
+    """env steps between evaluations during training (0: only at the end)"""
+    trajectories: int = 3
+    """episodes of the final evaluation whose paths are kept for the 3-D figure"""
+    solved_success: float = 0.9
+    """an evaluation with at least this success rate counts as solving"""
+    select_over: float = 0.0
+    """0: a run's result is its last policy's. A share s in (0, 1): over the last s of the
+    run's steps, each evaluation also flies the validation episodes, and the run's result
+    (its metrics and ``policy.pt``) is the policy that did best on them (hold, then success,
+    then final distance; a later policy wins a tie), flown on the held-out episodes. Model
+    selection on episodes the result never sees; the last policy's held-out metrics stay in
+    ``result.json`` as ``last_*``, and the learning curves are the policies as trained"""
+    validation_episodes: int = 40
+    """episodes per validation (``select_over``)"""
+    validation_seed: int = 2_000_000
+    """first validation episode's seed: apart from the training seeds and the held-out ones"""
+
+    def validation(self) -> EvaluationConfig:
+        """The validation episodes, as an evaluation of their own."""
+        return replace(
+            self, episodes=self.validation_episodes, seed=self.validation_seed, trajectories=0
+        )
+
+    def selects_at(self, step: int, steps: int) -> bool:
+        """Whether the evaluation at env step ``step`` of a run of ``steps`` also validates."""
+        return self.select_over > 0 and step >= (1.0 - self.select_over) * steps
+
+
+@dataclass(frozen=True)
+class QuadrotorConfig:
+    """The whole experiment: arms × seeds, each a run of ``steps`` env steps (all workers)."""
+
+    arms: tuple[str, ...] = ("vanilla", "bhnr")
+    """the paper's two arms; add "tltl", "past_window" for the baselines"""
+    seeds: int = 10
+    first_seed: int = 0
+    """seeds are first_seed … first_seed + seeds − 1 (other seeds rerun a study elsewhere)"""
+    steps: int = 1_000_000
+    """env steps per run, summed over the n_envs workers (rounded up to whole rollouts)"""
+    workers: int = 2
+    """parallel runs (processes with one torch thread each)"""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+
+    def ppo_settings(self) -> PPOSettings:
+        """The vectorised learner's settings for this env: ``learner.ppo_settings`` with the
+        observation features that :meth:`fixed_scales` names."""
+        return self.learner.ppo_settings(self.fixed_scales())
+
+    def fixed_scales(self) -> tuple[tuple[int, float], ...]:
+        """``(index, scale)`` of the observation features scaled by a constant, not by running
+        statistics: the error integral's three (appended last) under
+        ``learner.error_integral_scale = "clip"``."""
+        radius = self.env.error_integral
+        if self.learner.error_integral_scale != "clip" or radius is None:
+            return ()
+        last = self.env.task(self.learner.gamma).obs_dim
+        return tuple((index, float(radius)) for index in range(last - 3, last))
+
+    def __post_init__(self) -> None:
+        arms.check_runs(self, DT, SIGNALS)
+        inputs = self.learner.policy_inputs
+        if inputs != "all" and not self.env.extended_observation:
+            raise ConfigError(
+                f"learner.policy_inputs = {inputs!r} needs env.extended_observation = true: "
+                "without it the policy would not see the goal at all"
+            )
+        if inputs == "heading" and not self.env.heading_frame:
+            raise ConfigError(
+                "learner.policy_inputs = 'heading' needs env.heading_frame = true: without it "
+                "the policy would not see its velocity at all"
+            )
+        if self.learner.error_integral_scale == "clip" and not (
+            self.env.error_integral is not None and self.learner.normalize_observations
+        ):
+            raise ConfigError(
+                "learner.error_integral_scale = 'clip' needs env.error_integral and "
+                "learner.normalize_observations = true"
+            )
+        if self.env.curriculum_steps and self.learner.implementation == "sb3":
+            raise ConfigError("env.curriculum_steps is implemented by the vectorized learner only")
+        evaluation = self.evaluation
+        if not 0 <= evaluation.trajectories <= evaluation.episodes:
+            raise ConfigError(
+                f"evaluation.trajectories must be in 0 … episodes ({evaluation.episodes}), "
+                f"received {evaluation.trajectories}"
+            )
+        self._check_selection()
+
+    def _check_selection(self) -> None:
+        evaluation = self.evaluation
+        if not 0 <= evaluation.select_over < 1:
+            raise ConfigError(
+                f"evaluation.select_over must be in [0, 1), received {evaluation.select_over}"
+            )
+        if evaluation.select_over == 0:
+            return
+        if self.learner.implementation == "sb3":
+            raise ConfigError(
+                "evaluation.select_over is implemented by the vectorized learner only"
+            )
+        if evaluation.every <= 0:
+            raise ConfigError(
+                "evaluation.select_over needs evaluation.every > 0: without evaluations during "
+                "training there is only the last policy to select"
+            )
+        if evaluation.validation_episodes < 1:
+            raise ConfigError(
+                "evaluation.validation_episodes must be >= 1, received "
+                f"{evaluation.validation_episodes}"
+            )
+        held_out = range(evaluation.seed, evaluation.seed + evaluation.episodes)
+        validation = range(
+            evaluation.validation_seed, evaluation.validation_seed + evaluation.validation_episodes
+        )
+        if validation.start < held_out.stop and held_out.start < validation.stop:
+            raise ConfigError(
+                f"the validation episodes (seeds {validation.start} … {validation.stop - 1}) "
+                f"overlap the held-out ones ({held_out.start} … {held_out.stop - 1}): a policy "
+                "chosen on them would be scored on the episodes it was chosen by"
+            )
+
+
+LEARNING_DESIGN: dict[str, Any] = {
+    "env": {
+        "terminate_on_collision": True,
+        "action_scale": 0.15,
+        "max_distance": 2.5,
+        "max_speed": 5.0,
+        "extended_observation": True,
+        # (goal - position) / 0.1 m clipped to +-1: the last 10 cm of the approach over the
+        # policy's whole input range, for the position gain that holding within 5 cm needs
+        "near_goal_error": 0.1,
+        # the integral of (goal - position) within 0.1 m of the goal, clipped to +-0.1 m s: a
+        # PID's integral term, so the policy can tell a steady offset from a passing one
+        "error_integral": 0.1,
+        # those three, and the velocity, also in the heading frame (turned about z by the yaw):
+        # the dynamics do not depend on the heading, so the commands that hold an offset do not
+        # either; read in the world frame, the policies held fewer goals the more their yaw had
+        # drifted (design v15; the world-frame velocity stays visible to the policy)
+        "heading_frame": True,
+    },
+    "learner": {
+        "gamma": 0.995,
+        "learning_rate": 1e-3,
+        # linearly to 0 over the run, so the last updates do not move a policy off its goals
+        "learning_rate_end": 0.0,
+        "ent_coef": 0.0,
+        "n_envs": 128,
+        "n_steps": 128,
+        "batch_size": 4096,
+        "n_epochs": 10,
+        # gamma * lambda = 0.993 weights the advantage's rewards over ~140 steps (0.7 s); at
+        # 200 Hz the default 0.95 looks 0.1 s ahead and leaves the position term to the critic
+        # (lambda 1 looked better on 2 seeds and was worse on 10: docs/results/quadrotor-history.md)
+        "gae_lambda": 0.998,
+        "log_std_init": -1.0,
+        "normalize_observations": True,
+        "normalize_rewards": True,
+        # a return std over about the last 2 000 steps of each sub-env: the first episodes'
+        # crash values (terminal -12 100) no longer shrink a flying policy's rewards to nothing
+        "reward_norm_memory": 2000,
+        # the policy does not read the absolute position and goal, only their difference, so
+        # where it comes to rest cannot depend on where the goal is (the critic reads all)
+        "policy_inputs": "relative",
+        # the integral divided by its clip into +-1: standardised by its running std (about
+        # 1 mm s, as it is 0 on most steps) it hit the +-10 clip the moment a policy dwelt
+        # near its goal, and no policy learnt to hold (candidate v9)
+        "error_integral_scale": "clip",
+    },
+    # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
+    "shaping": {
+        "terminal_reward": -12100.0,
+        # bhnr_scaled: metres over the goal radius, rad/s over the 5 deg/s bound
+        "scales": {"pos": 0.05, "omega": 0.0873},
+    },
+}
+"""The learning design (docs/envs/quadrotor.md, "Learning design"): the sections it changes
+from the paper's literal Table II reading, which stays the default."""
+
+
+def learning_design() -> QuadrotorConfig:
+    """The defaults with :data:`LEARNING_DESIGN` applied (every arm the same).
+
+    Example:
+        >>> round(learning_design().env.task(0.99).terminal_reward, 3)
+        -3.158
+    """
+    return from_mapping(QuadrotorConfig, LEARNING_DESIGN, where="LEARNING_DESIGN")
