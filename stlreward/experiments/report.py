@@ -228,7 +228,7 @@ def _metric_values(runs: Sequence[tuple[Path, Mapping[str, Any]]], key: str) -> 
 
 
 SPEC_LOG = "stl.csv"
-"""Each run's windows of what its learner was trained on (``experiments._sb3.SpecLog``)."""
+"""Each run's windows of what its learner was trained on (``experiments.logs.SpecLog``)."""
 
 
 def spec_section(

@@ -17,8 +17,8 @@ from stlreward.cli.main import main
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms
-from stlreward.experiments._sb3 import steps_to_solve, summary
 from stlreward.experiments.config import ConfigError, from_mapping, load_config
+from stlreward.experiments.logs import steps_to_solve, summary
 from stlreward.experiments.records import NoRunsError
 from stlreward.experiments.report import TrainingCurve, _training_curves
 from stlreward.learners.ppo import PPOAgent, PPOTrainer

@@ -18,7 +18,7 @@ with an ``STLReplayBuffer``). ``docs/results/vectorized-equivalence.md`` compare
 
 Each run logs its training episodes (``episodes.csv``), periodic evaluations (``eval.csv``),
 what its learner was trained on and how its training episodes did under spec (5) every
-``STL_WINDOW`` steps (``stl.csv``, :class:`~stlreward.experiments._sb3.SpecLog`) and
+``STL_WINDOW`` steps (``stl.csv``, :class:`~stlreward.experiments.logs.SpecLog`) and
 TensorBoard scalars (``tb/``), and returns the final evaluation's metrics on held-out episodes:
 length, satisfaction of spec (5) under classical semantics, the cart's drift, and the time
 share inside |θ| < 2° and |x| < 0.5.

@@ -14,17 +14,11 @@ from torch.utils.tensorboard import SummaryWriter
 
 from stlreward.envs.cartpole_agents import SeededCartPoles
 from stlreward.experiments import arms
-from stlreward.experiments._sb3 import (
-    EpisodeLog,
-    PeriodicEvaluation,
-    SpecLog,
-    steps_to_solve,
-    summary,
-    write_rows,
-)
 from stlreward.experiments.batches import in_batches
 from stlreward.experiments.config import from_mapping
+from stlreward.experiments.logs import EpisodeLog, SpecLog, steps_to_solve, summary, write_rows
 from stlreward.experiments.records import RunContext, RunSpec
+from stlreward.experiments.sb3_callbacks import PeriodicEvaluation
 from stlreward.integrations.sb3 import DoubleDQN, STLLoggerCallback, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
 from stlreward.learners.dqn import VectorDoubleDQN

@@ -24,7 +24,7 @@ keeps reward (6) at the crash (there is no finite worst for it), so crashing can
 Each run logs its training episodes (``episodes.csv``: the return under reward (6), whatever
 the arm), its rollouts (``rollouts.csv``: the mean per step of its own reward and of (6)),
 periodic evaluations (``eval.csv``), per rollout the delivered rewards and the binding share of
-each conjunct of its spec (``stl.csv``, :class:`~stlreward.experiments._sb3.SpecLog`),
+each conjunct of its spec (``stl.csv``, :class:`~stlreward.experiments.logs.SpecLog`),
 TensorBoard scalars (``tb/``), the final evaluation's paths (``trajectories.npz``) and the
 trained policy (``policy.pt``, :meth:`stlreward.learners.ppo.PPOAgent.load`; SB3's
 ``model.zip`` on the SB3 path), and returns the final evaluation's metrics on fixed held-out

@@ -18,9 +18,7 @@ from stlreward.envs.quadrotor_v0 import (
     DEFAULT_MAX_EPISODE_STEPS,
     DT,
 )
-from stlreward.experiments._sb3 import (
-    summary,
-)
+from stlreward.experiments.logs import summary
 from stlreward.experiments.records import write_json_atomic
 from stlreward.semantics import robustness
 from stlreward.studies.quadrotor.config import (

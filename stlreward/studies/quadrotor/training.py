@@ -22,21 +22,14 @@ from stlreward.envs.quadrotor_v0 import (
     DT,
 )
 from stlreward.experiments import arms
-from stlreward.experiments._sb3 import (
-    EpisodeLog,
-    PeriodicEvaluation,
-    RolloutRewardLogger,
-    SpecLog,
-    steps_to_solve,
-    summary,
-    write_rows,
-)
 from stlreward.experiments.batches import in_batches
 from stlreward.experiments.checkpoint import BatchCheckpoint
 from stlreward.experiments.config import (
     from_mapping,
 )
+from stlreward.experiments.logs import EpisodeLog, SpecLog, steps_to_solve, summary, write_rows
 from stlreward.experiments.records import RunContext, RunSpec
+from stlreward.experiments.sb3_callbacks import PeriodicEvaluation, RolloutRewardLogger
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
 from stlreward.integrations.sb3.vec_env import SB3VecEnv

@@ -1,9 +1,5 @@
-"""Plumbing the Stable-Baselines3 case studies share: periodic evaluation and training logs.
+"""What every case study logs and reports of its runs, whichever learner trains them.
 
-* :class:`PeriodicEvaluation`: evaluate the model every N env steps during ``learn()``, log
-  ``eval/*`` to SB3's logger, report progress to the run's :class:`RunContext`.
-* :class:`RolloutRewardLogger`: one CSV row per PPO/A2C rollout with the mean reward the
-  learner saw (the arm's own, shaped reward) and the environment's.
 * :func:`summary`, :func:`steps_to_solve`, :func:`write_rows`: per-episode metrics to one
   number each, "solved" over consecutive evaluations, CSV rows.
 * :class:`EpisodeLog`: ``episodes.csv`` for the vectorised learners (what
@@ -18,25 +14,21 @@ from __future__ import annotations
 import csv
 import io
 import math
-import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3.common.callbacks import BaseCallback
 
-from stlreward.experiments.config import ConfigError
 from stlreward.experiments.efficiency import first_step
-from stlreward.experiments.records import RunContext, write_text_atomic
+from stlreward.experiments.records import write_text_atomic
 from stlreward.experiments.report import SPEC_LOG
 from stlreward.shaping import RewardStatistics
 
 __all__ = [
     "EpisodeLog",
-    "PeriodicEvaluation",
-    "RolloutRewardLogger",
+    "Metrics",
     "SpecLog",
     "steps_to_solve",
     "summary",
@@ -85,96 +77,6 @@ def write_rows(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     write_text_atomic(path, text.getvalue(), durable=False)
-
-
-class PeriodicEvaluation(BaseCallback):
-    """Evaluate every ``every`` env steps while training, and report the run's progress.
-
-    An evaluation runs at the first step at or past each multiple of ``every`` (vectorised
-    envs advance ``num_timesteps`` by ``n_envs`` per step), except at or past ``total``: the
-    caller evaluates the final model itself and records it with :meth:`add`.
-
-    Args:
-        evaluate: the model to per-episode metrics (arrays of shape ``(episodes,)``).
-        every: env steps between evaluations; 0 evaluates only where the caller does.
-        total: the run's training budget, for the progress report.
-        context: the run's context (progress goes to its ``status.json``).
-
-    Attributes:
-        rows: one dict per evaluation, ``step`` and the mean of each metric.
-        seconds: wall time spent evaluating, to take out of training throughput.
-    """
-
-    def __init__(
-        self,
-        evaluate: Callable[[Any], Metrics],
-        every: int,
-        total: int,
-        context: RunContext,
-    ) -> None:
-        super().__init__()
-        if every < 0:
-            raise ConfigError(f"every must be a number of env steps >= 0, received {every}")
-        self._evaluate, self.every, self.total, self.context = evaluate, every, total, context
-        self._next = every
-        self.rows: list[dict[str, float]] = []
-        self.seconds = 0.0
-
-    def add(self, step: int, metrics: Metrics) -> dict[str, float]:
-        """Record an evaluation's metrics at ``step``; return its row."""
-        self.rows.append({"step": float(step), **summary(metrics)})
-        return self.rows[-1]
-
-    def _on_step(self) -> bool:
-        step = self.num_timesteps
-        if self.every and step >= self._next:
-            self._next = (step // self.every + 1) * self.every
-            if step < self.total:
-                start = time.perf_counter()
-                row = self.add(step, self._evaluate(self.model))
-                self.seconds += time.perf_counter() - start
-                for key, value in row.items():
-                    self.logger.record(f"eval/{key}", value)
-        self.context.progress(step, self.total)
-        return True
-
-
-class RolloutRewardLogger(BaseCallback):
-    """Append one CSV row per rollout: ``step,reward,env_reward`` (means per step).
-
-    ``reward`` is what the learner was trained on, the arm's own reward (an
-    :class:`~stlreward.integrations.sb3.STLRolloutBuffer`'s ``shaped_rewards``, read at
-    ``on_rollout_end``, which SB3 calls after ``compute_returns_and_advantage`` has filled
-    them); ``env_reward`` is the environment's reward on the same steps. Rows are flushed as
-    they come.
-
-    Args:
-        path: the CSV file (created, or overwritten).
-    """
-
-    def __init__(self, path: str | Path) -> None:
-        super().__init__()
-        self.path = Path(path)
-        self.rewards: list[float] = []
-
-    def _on_training_start(self) -> None:
-        self._file = open(self.path, "w", newline="")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(["step", "reward", "env_reward"])
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_rollout_end(self) -> None:
-        model: Any = self.model  # an on-policy algorithm, whose rollout_buffer BaseAlgorithm lacks
-        buffer = model.rollout_buffer
-        reward, env_reward = float(buffer.shaped_rewards.mean()), float(buffer.env_rewards.mean())
-        self.rewards.append(reward)
-        self._writer.writerow([self.num_timesteps, reward, env_reward])
-        self._file.flush()
-
-    def _on_training_end(self) -> None:
-        self._file.close()
 
 
 class EpisodeLog:
