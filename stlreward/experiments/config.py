@@ -79,6 +79,7 @@ def load_config(cls: type[T], path: str | Path | None = None) -> T:
 def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -> T:
     """Build ``cls`` (a dataclass, possibly nested) from a mapping, checking keys and types."""
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    data = _without_retired(cls, data, where)
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(
@@ -89,6 +90,23 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -
     for name, value in data.items():
         values[name] = _convert(hints[name], value, f"{where}: {name}")
     return cls(**values)
+
+
+def _without_retired(cls: type[Any], data: Mapping[str, Any], where: str) -> Mapping[str, Any]:
+    """``data`` without the settings ``cls`` retired (its ``RETIRED``: name to inert value).
+
+    The published resolved configs (``docs/results/*config.json``) spell out every setting of
+    their day, so a setting deleted since is still in them, at the value that did nothing; that
+    value is accepted and dropped, any other refused: it asked for what no longer exists.
+    """
+    retired: Mapping[str, Any] = getattr(cls, "RETIRED", {})
+    for name in retired.keys() & data.keys():
+        if data[name] != retired[name]:
+            raise ConfigError(
+                f"{where}: {name} was removed; only its inert value {retired[name]!r} is "
+                f"accepted, received {data[name]!r}"
+            )
+    return {name: value for name, value in data.items() if name not in retired}
 
 
 def _convert(hint: Any, value: Any, where: str) -> Any:

@@ -37,11 +37,11 @@ CONFIGS = ("design", "literal")
 def study_env(config: str) -> Any:
     """The study's training env of ``NUM_ENVS`` sub-envs for the learning design's ``[env]``
     section or the default one (the paper's literal env)."""
-    from stlreward.studies.quadrotor.training import EnvConfig, learning_design, training_env
+    from stlreward.studies.quadrotor import EnvConfig, learning_design, vector_env
 
     design = learning_design()
     env = design.env if config == "design" else EnvConfig()
-    return training_env(NUM_ENVS, env, design.learner.gamma)
+    return vector_env(NUM_ENVS, env, design.learner.gamma)
 
 
 def _noise() -> NDArray[np.float64]:

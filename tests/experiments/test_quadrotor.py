@@ -96,16 +96,25 @@ def test_evaluation_metrics_match_a_hand_computation(command: float) -> None:
         assert (metrics["final_distance"] >= 0.5).all()  # goals are at least 0.5 m up
 
 
-def test_near_goal_episodes_are_for_training_only() -> None:
-    """The training env of a config with near-goal episodes draws goals beside the starts;
-    its evaluation episodes are those of a config without them."""
-    near = EnvConfig(near_goal_share=1.0, near_goal_scale=0.05)
-    obs, _ = quadrotor.training_env(200, near, 0.99).reset(seed=0)
-    assert (np.linalg.norm(obs[:, 12:15] - obs[:, 0:3], axis=1) < 0.09).all()
-    evaluation = EvaluationConfig(episodes=3, seed=7)
-    plain = quadrotor.rollout(ConstantController(HOVER), evaluation, EnvConfig())
-    mixed = quadrotor.rollout(ConstantController(HOVER), evaluation, near)
-    np.testing.assert_array_equal(mixed.states, plain.states)
+@pytest.mark.parametrize(
+    ("section", "key", "inert", "other"),
+    [
+        ("env", "curriculum_steps", 0, 1000),
+        ("env", "curriculum_start", 0.1, 0.5),
+        ("env", "near_goal_share", 0.0, 0.3),
+        ("env", "near_goal_scale", 0.05, 0.1),
+        ("learner", "use_sde", False, True),
+        ("learner", "sde_sample_freq", 0, 4),
+    ],
+)
+def test_a_deleted_setting_loads_at_its_inert_value_only(
+    section: str, key: str, inert: object, other: object
+) -> None:
+    """The published resolved configs hold deleted settings at the values that did nothing."""
+    loaded = from_mapping(QuadrotorConfig, {section: {key: inert}})
+    assert loaded == QuadrotorConfig()
+    with pytest.raises(ConfigError, match=f"{key} was removed; only its inert value"):
+        from_mapping(QuadrotorConfig, {section: {key: other}})
 
 
 def test_evaluation_with_crash_termination_masks_ended_episodes() -> None:

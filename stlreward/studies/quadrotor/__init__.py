@@ -51,7 +51,7 @@ from stlreward.studies.quadrotor.evaluation import (
     evaluate,
     reference_result,
     rollout,
-    training_env,
+    vector_env,
 )
 from stlreward.studies.quadrotor.report import METRICS, PANELS, TRAINING, write_quadrotor_report
 from stlreward.studies.quadrotor.task import ARMS, ENV_ID, GOAL_RADIUS, HOLD_TIME, SIGNALS, SPEC
@@ -77,7 +77,7 @@ __all__ = [
     "reference_result",
     "rollout",
     "train",
-    "training_env",
+    "vector_env",
     "write_quadrotor_report",
 ]
 

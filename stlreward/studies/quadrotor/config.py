@@ -4,7 +4,7 @@ across sections, and the learning design (:data:`LEARNING_DESIGN`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from stlreward.envs.quadrotor_v0 import (
     DT,
@@ -56,12 +56,6 @@ class LearnerConfig:
     log_std_init: float = 0.0
     """initial log standard deviation of the Gaussian policy (SB3's default: std 1, the whole
     action box)"""
-    use_sde: bool = False
-    """generalised state-dependent exploration (SB3's ``use_sde``): the action noise is a
-    linear function of the policy's last hidden layer, its weights drawn again every
-    ``sde_sample_freq`` steps, instead of white noise at every 5-ms step"""
-    sde_sample_freq: int = 0
-    """with ``use_sde``: steps between draws of the noise weights (0: once per rollout)"""
     normalize_observations: bool = False
     """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
     observations only; the STL arms still read the raw signals)"""
@@ -96,6 +90,10 @@ class LearnerConfig:
     (:func:`~stlreward.learners.batched.sub_env_seeds`): ``"independent"`` streams of their
     own per run; ``"offset"``, SB3's ``make_vec_env`` (sub-env j gets seed + j), which runs of
     nearby seeds share (the scheme of the results published before independent streams)"""
+
+    RETIRED: ClassVar[dict[str, Any]] = {"use_sde": False, "sde_sample_freq": 0}
+    """Deleted settings (state-dependent exploration) at the values that switched them off,
+    as the published resolved configs hold them."""
 
     def __post_init__(self) -> None:
         if self.implementation not in ("vectorized", "sb3"):
@@ -137,8 +135,6 @@ class LearnerConfig:
             max_grad_norm=self.max_grad_norm,
             normalize_observations=self.normalize_observations,
             log_std_init=self.log_std_init,
-            use_sde=self.use_sde,
-            sde_sample_freq=self.sde_sample_freq,
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
             policy_ignores=POLICY_HIDES[self.policy_inputs],
@@ -193,44 +189,19 @@ class EnvConfig:
     """the appended goal-relative values (goal − position, the near-goal error, the error
     integral) in the heading frame (the world frame turned about z by the yaw), and the
     velocity in that frame appended after the rotor speeds; the paper's 16 stay as they are"""
-    curriculum_steps: int = 0
-    """goal curriculum for training (never for evaluation): over the first this many env steps
-    per run, each new episode's goal lies at a fraction of its drawn offset from the start that
-    grows linearly from curriculum_start to 1 (0: no curriculum)"""
-    curriculum_start: float = 0.1
-    """the curriculum's first fraction, in (0, 1]"""
-    near_goal_share: float = 0.0
-    """the share of training episodes (never evaluation ones) whose goal lies at
-    ``near_goal_scale`` of its drawn offset from the start: episodes that begin beside their
-    goal, where a policy learns to hold it, throughout training"""
-    near_goal_scale: float = 0.05
-    """the near-goal episodes' fraction of the offset, in (0, 1] (0.05: within 9 cm)"""
+
+    RETIRED: ClassVar[dict[str, Any]] = {
+        "curriculum_steps": 0,
+        "curriculum_start": 0.1,
+        "near_goal_share": 0.0,
+        "near_goal_scale": 0.05,
+    }
+    """Deleted settings (a goal curriculum, near-goal training episodes) at the values that
+    switched them off, as the published resolved configs hold them."""
 
     def __post_init__(self) -> None:
-        if not (0 <= self.near_goal_share <= 1 and 0 < self.near_goal_scale <= 1):
-            raise ConfigError(
-                "env.near_goal_share must be in [0, 1] and env.near_goal_scale in (0, 1], "
-                f"received {self.near_goal_share} and {self.near_goal_scale}"
-            )
         if self.heading_frame and not self.extended_observation:
             raise ConfigError("env.heading_frame needs env.extended_observation = true")
-        if self.curriculum_steps < 0 or not 0 < self.curriculum_start <= 1:
-            raise ConfigError(
-                "env.curriculum_steps must be >= 0 and env.curriculum_start in (0, 1], "
-                f"received {self.curriculum_steps} and {self.curriculum_start}"
-            )
-
-    def goal_scale(self, step: int) -> float:
-        """The curriculum's fraction after ``step`` env steps of a run (1 without one).
-
-        Example:
-            >>> EnvConfig(curriculum_steps=1000, curriculum_start=0.25).goal_scale(500)
-            0.625
-        """
-        if step >= self.curriculum_steps:
-            return 1.0
-        start = self.curriculum_start
-        return start + (1.0 - start) * step / self.curriculum_steps
 
     def task(self, gamma: float) -> TaskOptions:
         """The env's task options. With both bounds set, a terminating step's reward (6) is the
@@ -340,8 +311,6 @@ class QuadrotorConfig:
                 "learner.error_integral_scale = 'clip' needs env.error_integral and "
                 "learner.normalize_observations = true"
             )
-        if self.env.curriculum_steps and self.learner.implementation == "sb3":
-            raise ConfigError("env.curriculum_steps is implemented by the vectorized learner only")
         evaluation = self.evaluation
         if not 0 <= evaluation.trajectories <= evaluation.episodes:
             raise ConfigError(

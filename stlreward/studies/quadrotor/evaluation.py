@@ -37,17 +37,7 @@ from stlreward.studies.quadrotor.task import (
 )
 
 
-def training_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
-    """The batched env of training: :func:`_vector_env` with the training distribution of
-    goals (the curriculum's first scale, the near-goal episodes); evaluation never has them."""
-    vector_env = _vector_env(num_envs, env, gamma)
-    vector_env.goal_scale = env.goal_scale(0)
-    vector_env.near_goal_share = env.near_goal_share
-    vector_env.near_goal_scale = env.near_goal_scale
-    return vector_env
-
-
-def _vector_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
+def vector_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
     """The batched env of ``num_envs`` workers with the experiment's task, 5-s episodes."""
     return QuadrotorVectorEnv(
         num_envs,
@@ -99,7 +89,7 @@ def rollout(
             sub-envs is copy c), for a ``model`` that acts for several agents at once.
     """
     total = copies * evaluation.episodes
-    envs = _vector_env(total, env, gamma)
+    envs = vector_env(total, env, gamma)
     episode_seeds = [evaluation.seed + i for i in range(evaluation.episodes)]
     obs, _ = envs.reset(seed=episode_seeds * copies)
     states, rewards = [obs.astype(np.float64)], []

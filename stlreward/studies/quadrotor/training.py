@@ -43,7 +43,7 @@ from stlreward.studies.quadrotor.evaluation import (
     evaluate,
     rollout,
     save_trajectories,
-    training_env,
+    vector_env,
 )
 from stlreward.studies.quadrotor.task import HOLD_SHARES, SIGNALS, SPEC
 
@@ -111,7 +111,7 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
     learner, seeds = config.learner, [s.seed for s in specs]
     total = len(seeds) * learner.n_envs
     shaper = arms.make_shaper(specs[0].arm, config.shaping, DT)
-    env = training_env(total, config.env, learner.gamma)
+    env = vector_env(total, config.env, learner.gamma)
     trainer = PPOTrainer(
         env,
         seeds,
@@ -209,7 +209,6 @@ def train_vectorized(
                 logs[episode.agent].write(episode.step, episode.length, episode.env_return)
             logged = len(trainer.episodes)
             spec_log.record(trainer.num_timesteps)  # one window per rollout
-            env.goal_scale = config.env.goal_scale(trainer.num_timesteps)  # the next episodes'
             record = trainer.rollouts[-1]
             for k, context in enumerate(contexts):
                 rollout_rows[k].append(
@@ -354,7 +353,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     # agent's sub-envs; its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
     envs = SB3VecEnv(
-        training_env(learner.n_envs, config.env, learner.gamma),
+        vector_env(learner.n_envs, config.env, learner.gamma),
         sub_env_seeds(spec.seed, learner.n_envs, learner.env_seeding),
     )
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
@@ -375,8 +374,6 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         clip_range=learner.clip_range,
         n_epochs=learner.n_epochs,
         gae_lambda=learner.gae_lambda,
-        use_sde=learner.use_sde,
-        sde_sample_freq=learner.sde_sample_freq,
         policy_kwargs={"net_arch": list(learner.net_arch), "log_std_init": learner.log_std_init},
         rollout_buffer_class=STLRolloutBuffer,
         rollout_buffer_kwargs={
