@@ -57,6 +57,7 @@ __all__ = [
     "rk4_step",
     "apply_ground_contact",
     "quaternion_to_euler",
+    "row_norm",
 ]
 
 STATE_DIM = 17
@@ -311,3 +312,12 @@ def quaternion_to_euler(quat: FloatArray) -> FloatArray:
     pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return np.stack((roll, pitch, yaw))
+
+
+def row_norm(rows: FloatArray) -> FloatArray:
+    """Euclidean norm over the first axis of ``rows`` (shape ``(k, N)``), shape ``(N,)``.
+
+    Written out, not ``np.linalg.norm``, so that each quadrotor's value does not depend on N.
+    """
+    result: FloatArray = np.sqrt(np.sum(rows * rows, axis=0))
+    return result

@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlreward.envs._dynamics import CRAZYFLIE_2, QuadrotorParams
-from stlreward.envs.quadrotor_v0 import TaskOptions, action_for_rotor_speed
+from stlreward.envs.quadrotor_v0 import OBSERVATION_LAYOUT, action_for_rotor_speed
+from stlreward.envs.wrappers.transform_action import check_scale, hover_centred_action
 
 __all__ = ["ControllerGains", "GeometricController", "euler_to_rotation"]
 
@@ -83,8 +84,9 @@ class GeometricController:
     Args:
         gains: loop gains (default :class:`ControllerGains`).
         params: the airframe (the env's).
-        task: the env's task options (default: the paper's); only ``action_scale`` matters,
-            to map rotor speeds back to actions.
+        action_scale: the env's action mapping, to map rotor speeds back to actions: None,
+            the paper's (``QuadrotorEnv``); a number, that of
+            :class:`~stlreward.envs.wrappers.HoverCentredAction` with that scale.
         yaw: the heading to hold [rad].
     """
 
@@ -92,11 +94,11 @@ class GeometricController:
         self,
         gains: ControllerGains | None = None,
         params: QuadrotorParams = CRAZYFLIE_2,
-        task: TaskOptions | None = None,
+        action_scale: float | None = None,
         yaw: float = 0.0,
     ) -> None:
         self.gains = gains or ControllerGains()
-        self.task = task or TaskOptions()
+        self.action_scale = None if action_scale is None else check_scale(action_scale)
         self.params, self.yaw = params, yaw
         offset, kappa = params.rotor_offset, params.torque_to_thrust
         # Rows: total thrust, roll, pitch and yaw torque of the four rotor thrusts, the mixer of
@@ -115,8 +117,10 @@ class GeometricController:
         """Commanded rotor speeds for observations of shape ``(N, >= 16)``, shape ``(N, 4)``."""
         gains, params = self.gains, self.params
         obs = np.asarray(obs, dtype=np.float64)
-        position, velocity, rate, goal = obs[:, 0:3], obs[:, 6:9], obs[:, 9:12], obs[:, 12:15]
-        rotation = euler_to_rotation(obs[:, 3:6])
+        layout = OBSERVATION_LAYOUT
+        position, velocity = obs[:, layout["position"]], obs[:, layout["velocity"]]
+        rate, goal = obs[:, layout["body_rate"]], obs[:, layout["goal"]]
+        rotation = euler_to_rotation(obs[:, layout["euler"]])
 
         # Position loop: the acceleration asked for, gravity compensated, tilt bounded.
         accel = -gains.position * (position - goal) - gains.velocity * velocity
@@ -153,5 +157,9 @@ class GeometricController:
         deterministic: bool = True,
     ) -> tuple[NDArray[np.float32], None]:
         """The env's actions for observations of shape ``(N, >= 16)``, as SB3's ``predict``."""
-        action = action_for_rotor_speed(self.rotor_speeds(obs), self.task, self.params)
+        speeds = self.rotor_speeds(obs)
+        if self.action_scale is None:
+            action = action_for_rotor_speed(speeds, self.params)
+        else:
+            action = hover_centred_action(speeds, self.action_scale, self.params)
         return np.clip(action, -1.0, 1.0).astype(np.float32), None

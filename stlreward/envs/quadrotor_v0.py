@@ -9,8 +9,8 @@ set of NumPy calls.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -34,17 +34,17 @@ from stlreward.envs._dynamics import (
     apply_ground_contact,
     quaternion_to_euler,
     rk4_step,
+    row_norm,
 )
 from stlreward.errors import EnvError
 
 __all__ = [
     "QuadrotorEnv",
     "QuadrotorVectorEnv",
-    "TaskOptions",
     "action_for_rotor_speed",
     "DT",
     "OBS_DIM",
-    "EXTENDED_OBS_DIM",
+    "OBSERVATION_LAYOUT",
     "DEFAULT_MAX_EPISODE_STEPS",
     "worst_step_reward",
 ]
@@ -52,8 +52,19 @@ __all__ = [
 DT = 0.005
 """Control period [s]: 200 Hz, one RK4 step per control step."""
 OBS_DIM = 16
-EXTENDED_OBS_DIM = 23
-"""The paper's 16 values, then the goal relative to the position (3) and the rotor speeds (4)."""
+OBSERVATION_LAYOUT: Mapping[str, slice] = MappingProxyType(
+    {
+        "position": slice(0, 3),
+        "euler": slice(3, 6),
+        "velocity": slice(6, 9),
+        "body_rate": slice(9, 12),
+        "goal": slice(12, 15),
+        "collision": slice(15, 16),
+    }
+)
+"""Where each quantity sits in the paper's 16 observation values (the table under "Observation
+Space"). The observation wrappers of :mod:`stlreward.envs.wrappers` append after these and
+extend the map: ``env.observation_layout`` names every slice of a wrapped env's observation."""
 DEFAULT_MAX_EPISODE_STEPS = 1000
 """Default time limit: 1000 steps = 5 s, the horizon of the paper's spec (7)."""
 
@@ -70,94 +81,6 @@ _W_POSITION = 4e-3
 _W_ATTITUDE = 2e-4
 _W_BODY_RATE = 3e-4
 _W_VELOCITY = 5e-4
-
-
-@dataclass(frozen=True)
-class TaskOptions:
-    """How the policy commands the motors, when an episode ends, and what it observes.
-
-    The defaults are the literal reading of the paper (Table II): actions span the whole rotor
-    speed range, episodes never terminate, the observation is the paper's 16 values. The
-    learning design of the case study (``docs/envs/quadrotor.md``, "Learning design") sets
-    each field; every field is checked here, once, for both env classes.
-
-    Args:
-        action_scale: None, command a in [-1, 1] maps to ``(a + 1) / 2 * max_rotor_speed``; a
-            number s in (0, 1], to ``hover_rotor_speed * (1 + s a)`` (still one speed
-            command per motor, in a band around hover).
-        max_distance: end the episode (terminated) once the quadrotor is farther than this
-            from its goal [m]; None, never.
-        max_speed: end the episode once the speed exceeds this [m/s]; None, never.
-        terminal_reward: the reward of a terminating step, in place of reward (6); None keeps
-            reward (6). Set it to at most :func:`worst_step_reward` / (1 - gamma) so that
-            ending an episode never pays.
-        extended_observation: append the goal relative to the position and the four rotor
-            speeds as ``rotor_speed / hover_rotor_speed - 1`` (observation of 23 values).
-        near_goal_error: a radius r [m]: append the goal relative to the position divided by
-            r, each axis clipped to [-1, 1] (3 more values). The policy's inputs are
-            standardised by their running std over training, which is about a metre for
-            ``g - x``, so an offset of 5 cm reaches the network as 0.05; this feature gives the
-            last r of the approach the whole input range (0.5 at 5 cm for r = 0.1), the high
-            gain near the set point a controller would use; None, none.
-        error_integral: a radius r [m]: append the time integral of the goal relative to the
-            position over the episode's steps within r of the goal [m s], each axis clipped to
-            ± r · 1 s (integrating only near the goal and clipping are the usual guards
-            against wind-up); None, none. A policy that reads it can cancel a steady offset
-            from the goal as the integral term of a PID controller does (3 more values, last).
-        heading_frame: express the appended goal-relative values (``g - x``, the near-goal
-            error, the error integral) in the heading frame, the world frame turned about z
-            by the yaw, and append the velocity in that frame after the rotor speeds (3 more
-            values). The dynamics do not depend on the heading, so in this frame the command
-            that holds a given offset does not either; in the world frame a policy must learn
-            the rotation by its yaw, which drifts. The paper's 16 values stay in the world
-            frame. Needs ``extended_observation``.
-
-    Raises:
-        EnvError: for a scale outside (0, 1], a non-positive bound, a non-finite reward or
-            ``heading_frame`` without ``extended_observation``.
-    """
-
-    action_scale: float | None = None
-    max_distance: float | None = None
-    max_speed: float | None = None
-    terminal_reward: float | None = None
-    extended_observation: bool = False
-    near_goal_error: float | None = None
-    error_integral: float | None = None
-    heading_frame: bool = False
-
-    def __post_init__(self) -> None:
-        scale = self.action_scale
-        if scale is not None and not (math.isfinite(scale) and 0 < scale <= 1):
-            raise EnvError(f"action_scale must be in (0, 1] or None, got {scale!r}")
-        for name in ("max_distance", "max_speed", "near_goal_error", "error_integral"):
-            bound = getattr(self, name)
-            if bound is not None and not (math.isfinite(bound) and bound > 0):
-                raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
-        if self.terminal_reward is not None and not math.isfinite(self.terminal_reward):
-            raise EnvError(f"terminal_reward must be finite or None, got {self.terminal_reward!r}")
-        if self.heading_frame and not self.extended_observation:
-            raise EnvError("heading_frame needs extended_observation: it turns the values it adds")
-
-    @property
-    def obs_dim(self) -> int:
-        """Length of the observation vector."""
-        base = EXTENDED_OBS_DIM if self.extended_observation else OBS_DIM
-        extras = (self.near_goal_error, self.error_integral)
-        return base + 3 * (sum(extra is not None for extra in extras) + self.heading_frame)
-
-
-def _fraction(name: str, value: float, *, zero: bool) -> float:
-    """``value`` as a float if it lies in [0, 1] (``zero``) or (0, 1].
-
-    Raises:
-        EnvError: it does not, naming ``name``.
-    """
-    low_ok = value >= 0 if zero else value > 0
-    if not (math.isfinite(value) and low_ok and value <= 1):
-        interval = "[0, 1]" if zero else "(0, 1]"
-        raise EnvError(f"{name} must be in {interval}, got {value!r}")
-    return float(value)
 
 
 def worst_step_reward(
@@ -183,23 +106,20 @@ def worst_step_reward(
 
 
 def action_for_rotor_speed(
-    rotor_speed: NDArray[Any], task: TaskOptions, params: QuadrotorParams = CRAZYFLIE_2
+    rotor_speed: NDArray[Any], params: QuadrotorParams = CRAZYFLIE_2
 ) -> NDArray[np.float64]:
-    """The action that commands ``rotor_speed`` [rad/s] under ``task``'s action mapping.
+    """The action that commands ``rotor_speed`` [rad/s] under the env's mapping
+    ``(a + 1) / 2 * max_rotor_speed``.
 
-    The inverse of the env's mapping inside the action box; a speed the box cannot command
-    gives an action outside [-1, 1], which the env clips.
+    The inverse of the mapping inside the action box; a speed the box cannot command gives an
+    action outside [-1, 1], which the env clips.
 
     Example:
-        >>> speed = CRAZYFLIE_2.hover_rotor_speed
-        >>> float(action_for_rotor_speed(np.array(speed), TaskOptions(action_scale=0.3)))
-        0.0
+        >>> float(action_for_rotor_speed(np.array(CRAZYFLIE_2.max_rotor_speed)))
+        1.0
     """
     speed = np.asarray(rotor_speed, dtype=np.float64)
-    if task.action_scale is None:
-        action: NDArray[np.float64] = speed / (0.5 * params.max_rotor_speed) - 1.0
-    else:
-        action = (speed / params.hover_rotor_speed - 1.0) / task.action_scale
+    action: NDArray[np.float64] = speed / (0.5 * params.max_rotor_speed) - 1.0
     return action
 
 
@@ -224,10 +144,7 @@ def _box(values: Sequence[float], name: str) -> NDArray[np.float64]:
 
 
 def _single_spaces(
-    goal_low: NDArray[np.float64],
-    goal_high: NDArray[np.float64],
-    params: QuadrotorParams,
-    task: TaskOptions,
+    goal_low: NDArray[np.float64], goal_high: NDArray[np.float64], params: QuadrotorParams
 ) -> tuple[spaces.Box, spaces.Box]:
     # Position and velocity have no physical bound; like CartPole's velocities they get the
     # largest float32 rather than infinity, which Gymnasium's checker flags.
@@ -241,21 +158,6 @@ def _single_spaces(
         [big] * 3 + [np.pi, np.pi / 2, np.pi] + [big] * 3 + [rate] * 3 + list(goal_high) + [1],
         dtype=np.float32,
     )
-    if task.extended_observation:
-        top = params.max_rotor_speed / params.hover_rotor_speed - 1.0
-        low = np.concatenate([low, [-big] * 3, [-1.0] * 4]).astype(np.float32)
-        high = np.concatenate([high, [big] * 3, [top] * 4]).astype(np.float32)
-    if task.heading_frame:
-        low = np.concatenate([low, [-big] * 3]).astype(np.float32)
-        high = np.concatenate([high, [big] * 3]).astype(np.float32)
-    if task.near_goal_error is not None:
-        low = np.concatenate([low, [-1.0] * 3]).astype(np.float32)
-        high = np.concatenate([high, [1.0] * 3]).astype(np.float32)
-    if task.error_integral is not None:
-        # turned into the heading frame, a horizontal pair clipped to +-r has length up to r sqrt 2
-        bound = task.error_integral * (math.sqrt(2.0) if task.heading_frame else 1.0)
-        low = np.concatenate([low, [-bound] * 3]).astype(np.float32)
-        high = np.concatenate([high, [bound] * 3]).astype(np.float32)
     observation_space = spaces.Box(low, high, dtype=np.float32)
     action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
     return observation_space, action_space
@@ -275,23 +177,17 @@ class _QuadrotorBatch:
         terminate_on_collision: bool,
         goal_low: NDArray[np.float64],
         goal_high: NDArray[np.float64],
-        task: TaskOptions,
     ) -> None:
         self.num_envs = num_envs
         self.params = params
-        self.task = task
         self.terminate_on_collision = terminate_on_collision
         self.goal_low = goal_low
         self.goal_high = goal_high
         self.state = np.zeros((STATE_DIM, num_envs))
         self.goal = np.zeros((3, num_envs))
-        self.error_integral = np.zeros((3, num_envs))  # ∫ (goal − position) dt [m s]
         self.euler = np.zeros((3, num_envs))
         self.collision = np.zeros(num_envs, dtype=np.bool_)
         self.is_reset = np.zeros(num_envs, dtype=np.bool_)
-        self.goal_scale = 1.0
-        self.near_goal_share = 0.0
-        self.near_goal_scale = 0.05
 
     def reset_one(self, index: int, rng: np.random.Generator) -> None:
         """Draw a start state and a goal for quadrotor ``index`` from ``rng``.
@@ -304,14 +200,9 @@ class _QuadrotorBatch:
         velocity = rng.uniform(-_START_SPREAD, _START_SPREAD, size=3)
         body_rate = rng.uniform(-_START_SPREAD, _START_SPREAD, size=3)
         goal = rng.uniform(self.goal_low, self.goal_high)
-        # A curriculum brings the goal nearer the start; the draws stay the same, so a seed
-        # gives the same episodes at every scale, each a shrunken copy of its full-scale one.
-        scale = self.goal_scale
-        # Near-goal episodes: one more draw (only when they are on, so that other runs keep
-        # their numbers) picks the episodes whose goal is a small copy of its offset.
-        if self.near_goal_share > 0 and rng.uniform() < self.near_goal_share:
-            scale *= self.near_goal_scale
-        goal = position + scale * (goal - position)
+        # Stored as the start plus its offset from the start, which can differ from the drawn
+        # goal in the last bit: the published results' episodes were drawn this way.
+        goal = position + (goal - position)
         column = self.state[:, index]
         column[POSITION] = position
         column[VELOCITY] = velocity
@@ -320,42 +211,27 @@ class _QuadrotorBatch:
         # Start with the rotors at hover speed: a hand launch, not a cold start on the ground.
         column[ROTOR_SPEED] = self.params.hover_rotor_speed
         self.goal[:, index] = goal
-        self.error_integral[:, index] = 0.0
         self.euler[:, index] = quaternion_to_euler(self.state[QUATERNION, index : index + 1])[:, 0]
         self.collision[index] = False
         self.is_reset[index] = True
 
-    def step(self, action: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Apply ``action`` (shape ``(N, 4)``) for one control period.
+    def step(self, command: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Hold the rotor speed commands ``command`` (shape ``(4, N)`` [rad/s], within
+        ``[0, max_rotor_speed]``) for one control period.
 
         Returns:
             The reward (6) and the termination flag of every quadrotor, shapes ``(N,)``.
         """
-        command = self.rotor_command(action)
         self.state = rk4_step(self.state, command, DT, self.params)
         self.collision = apply_ground_contact(self.state)
         self.euler = quaternion_to_euler(self.state[QUATERNION])
-        distance = self.distance_to_goal()
-        radius = self.task.error_integral
-        if radius is not None:
-            near = distance < radius
-            integral = self.error_integral + (self.goal - self.state[POSITION]) * (DT * near)
-            self.error_integral = np.clip(integral, -radius, radius)
-        speed = _norm(self.state[VELOCITY])
         reward = -(
-            _W_POSITION * distance
-            + _W_ATTITUDE * _norm(self.euler)
-            + _W_BODY_RATE * _norm(self.state[BODY_RATE])
-            + _W_VELOCITY * speed
+            _W_POSITION * self.distance_to_goal()
+            + _W_ATTITUDE * row_norm(self.euler)
+            + _W_BODY_RATE * row_norm(self.state[BODY_RATE])
+            + _W_VELOCITY * row_norm(self.state[VELOCITY])
         )
         terminated = self.collision & self.terminate_on_collision
-        task = self.task
-        if task.max_distance is not None:
-            terminated |= distance > task.max_distance
-        if task.max_speed is not None:
-            terminated |= speed > task.max_speed
-        if task.terminal_reward is not None:
-            reward[terminated] = task.terminal_reward
         return reward, terminated
 
     def rotor_command(self, action: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -364,43 +240,26 @@ class _QuadrotorBatch:
         Out-of-range actions are clipped, as the motor driver saturates.
         """
         clipped = np.clip(action.T, -1.0, 1.0)
-        scale = self.task.action_scale
-        if scale is None:
-            return (clipped + 1.0) * (0.5 * self.params.max_rotor_speed)
-        return self.params.hover_rotor_speed * (1.0 + scale * clipped)
+        return (clipped + 1.0) * (0.5 * self.params.max_rotor_speed)
+
+    def clipped_speeds(self, speeds: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Rotor speed commands of shape ``(N, 4)`` clipped to what the motors can run, shape
+        ``(4, N)`` [rad/s]."""
+        return np.clip(speeds.T, 0.0, self.params.max_rotor_speed)
 
     def distance_to_goal(self) -> NDArray[np.float64]:
         """Euclidean distance from each quadrotor to its goal, shape ``(N,)`` [m]."""
-        return _norm(self.state[POSITION] - self.goal)
+        return row_norm(self.state[POSITION] - self.goal)
 
     def observations(self) -> NDArray[np.float32]:
-        """The observation of every quadrotor, shape ``(N, task.obs_dim)``: the paper's 16
-        values, then the extended ones, the near-goal error and the error integral if the
-        task has them."""
-        obs = np.empty((self.num_envs, self.task.obs_dim), dtype=np.float32)
-        obs[:, 0:3] = self.state[POSITION].T
-        obs[:, 3:6] = self.euler.T
-        obs[:, 6:9] = self.state[VELOCITY].T
-        obs[:, 9:12] = self.state[BODY_RATE].T
-        obs[:, 12:15] = self.goal.T
-        obs[:, 15] = self.collision
-        relative, integral = self.goal - self.state[POSITION], self.error_integral
-        if self.task.heading_frame:
-            yaw = self.euler[2]
-            relative, integral = _to_heading(relative, yaw), _to_heading(integral, yaw)
-        if self.task.extended_observation:
-            obs[:, 16:19] = relative.T
-            obs[:, 19:23] = (self.state[ROTOR_SPEED] / self.params.hover_rotor_speed - 1.0).T
-        column = EXTENDED_OBS_DIM if self.task.extended_observation else OBS_DIM
-        if self.task.heading_frame:
-            obs[:, column : column + 3] = _to_heading(self.state[VELOCITY], self.euler[2]).T
-            column += 3
-        radius = self.task.near_goal_error
-        if radius is not None:
-            obs[:, column : column + 3] = np.clip(relative / radius, -1.0, 1.0).T
-            column += 3
-        if self.task.error_integral is not None:
-            obs[:, column : column + 3] = integral.T
+        """The paper's 16 observation values of every quadrotor, shape ``(N, 16)``."""
+        obs = np.empty((self.num_envs, OBS_DIM), dtype=np.float32)
+        obs[:, OBSERVATION_LAYOUT["position"]] = self.state[POSITION].T
+        obs[:, OBSERVATION_LAYOUT["euler"]] = self.euler.T
+        obs[:, OBSERVATION_LAYOUT["velocity"]] = self.state[VELOCITY].T
+        obs[:, OBSERVATION_LAYOUT["body_rate"]] = self.state[BODY_RATE].T
+        obs[:, OBSERVATION_LAYOUT["goal"]] = self.goal.T
+        obs[:, OBSERVATION_LAYOUT["collision"]] = self.collision[:, None]
         return obs
 
     def info(self) -> dict[str, NDArray[Any]]:
@@ -408,26 +267,15 @@ class _QuadrotorBatch:
         return {
             "distance_to_goal": self.distance_to_goal(),
             "rotor_speed": self.state[ROTOR_SPEED].T.copy(),
+            "state": self.state.T.copy(),
+            "goal": self.goal.T.copy(),
+            "euler": self.euler.T.copy(),
         }
 
     def check_reset(self) -> None:
         """Raise ResetNeeded unless every quadrotor has been reset at least once."""
         if not self.is_reset.all():
             raise ResetNeeded("Cannot call step() before reset(): the quadrotor has no state yet.")
-
-
-def _to_heading(vectors: NDArray[np.float64], yaw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World-frame vectors (shape ``(3, N)``) in each quadrotor's heading frame: turned about z
-    by minus its yaw, so that x points where the quadrotor's nose does, seen from above."""
-    cos, sin = np.cos(yaw), np.sin(yaw)
-    x, y = vectors[0], vectors[1]
-    return np.stack([cos * x + sin * y, cos * y - sin * x, vectors[2]])
-
-
-def _norm(rows: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Euclidean norm over the first axis; written out so that it does not depend on N."""
-    result: NDArray[np.float64] = np.sqrt(np.sum(rows * rows, axis=0))
-    return result
 
 
 class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
@@ -496,7 +344,14 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
     * ``goal_low``, ``goal_high``: corners of the goal sampling box [m].
     * ``params``: the airframe, :data:`stlreward.envs.CRAZYFLIE_2` by default.
 
-    ``info`` holds ``distance_to_goal`` [m] and ``rotor_speed`` (4 actual rotor speeds, rad/s).
+    ``info`` holds ``distance_to_goal`` [m], ``rotor_speed`` (4 actual rotor speeds, rad/s),
+    ``state`` (the 17 values of :attr:`state`), ``goal`` [m] and ``euler`` (roll, pitch, yaw
+    [rad]), all float64: the observation wrappers of :mod:`stlreward.envs.wrappers` compute
+    from these exact values.
+
+    The learning design of the quadrotor study adds hover-centred actions, a bounded region
+    with a terminal reward and more observation values to this task, each a wrapper of
+    :mod:`stlreward.envs.wrappers`.
 
     ## Version History
 
@@ -508,8 +363,6 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         goal_high: upper corner of the goal box [m].
         params: physical parameters.
         render_mode: only ``None`` is supported.
-        task: action mapping, termination bounds, terminal reward and observation
-            (:class:`TaskOptions`; the default is the paper's literal task).
 
     Raises:
         EnvError: for a render mode other than ``None`` or a malformed goal box.
@@ -538,7 +391,6 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         goal_high: Sequence[float] = DEFAULT_GOAL_HIGH,
         params: QuadrotorParams = CRAZYFLIE_2,
         render_mode: str | None = None,
-        task: TaskOptions = TaskOptions(),
     ) -> None:
         if render_mode is not None:
             raise EnvError(
@@ -548,8 +400,9 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         if np.any(low > high):
             raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
         self.render_mode = render_mode
-        self.observation_space, self.action_space = _single_spaces(low, high, params, task)
-        self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high, task)
+        self.observation_space, self.action_space = _single_spaces(low, high, params)
+        self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high)
+        self.observation_layout = OBSERVATION_LAYOUT
 
     @property
     def params(self) -> QuadrotorParams:
@@ -576,7 +429,26 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         """Apply one motor command for 5 ms."""
         self._batch.check_reset()
         command = _checked_action(action, (4,), "action")
-        reward, terminated = self._batch.step(command[None, :])
+        return self._step(self._batch.rotor_command(command[None, :]))
+
+    def step_rotor_speeds(
+        self, rotor_speeds: NDArray[Any]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Hold the commanded rotor speeds ``rotor_speeds`` (shape ``(4,)`` [rad/s], clipped
+        to ``[0, max_rotor_speed]``) for 5 ms.
+
+        The motors' own interface, below the action mapping: an action wrapper with a mapping
+        of its own (:class:`~stlreward.envs.wrappers.HoverCentredAction`) commands through it,
+        so that its speeds reach the motors without a round trip through this env's actions.
+        """
+        self._batch.check_reset()
+        speeds = _checked_action(rotor_speeds, (4,), "rotor_speeds")
+        return self._step(self._batch.clipped_speeds(speeds[None, :]))
+
+    def _step(
+        self, command: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        reward, terminated = self._batch.step(command)
         obs = self._batch.observations()[0]
         return obs, float(reward[0]), bool(terminated[0]), False, self._info()
 
@@ -584,7 +456,7 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         info = self._batch.info()
         return {
             "distance_to_goal": float(info["distance_to_goal"][0]),
-            "rotor_speed": info["rotor_speed"][0],
+            **{key: info[key][0] for key in ("rotor_speed", "state", "goal", "euler")},
         }
 
 
@@ -619,8 +491,14 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
     ``info["final_obs"]`` and its last info in ``info["final_info"]`` (masked by
     ``info["_final_obs"]``). ``DISABLED`` and ``options["reset_mask"]`` are not supported.
 
+    ``options={"reset_mask": mask}`` resets only the sub-envs where ``mask`` (shape ``(N,)``)
+    is true, in either mode: how a wrapper that ends episodes itself
+    (:class:`~stlreward.envs.wrappers.vector.TerminateOutsideRegion`) restarts them.
+
     Infos follow Gymnasium's vector convention: ``info["distance_to_goal"]`` has shape ``(N,)``
-    and ``info["_distance_to_goal"]`` is its mask; likewise ``rotor_speed`` with shape ``(N, 4)``.
+    and ``info["_distance_to_goal"]`` is its mask; likewise ``rotor_speed`` with shape
+    ``(N, 4)``, ``state`` ``(N, 17)``, ``goal`` and ``euler`` ``(N, 3)`` (as in
+    :class:`QuadrotorEnv`).
 
     Args:
         num_envs: number of quadrotors N.
@@ -632,8 +510,6 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` or ``AutoresetMode.SAME_STEP`` (or their
             string values).
         render_mode: only ``None`` is supported.
-        task: action mapping, termination bounds, terminal reward and observation
-            (:class:`TaskOptions`).
 
     Raises:
         EnvError: for a non-positive ``num_envs`` or ``max_episode_steps``, an unsupported
@@ -669,7 +545,6 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         params: QuadrotorParams = CRAZYFLIE_2,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
-        task: TaskOptions = TaskOptions(),
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise EnvError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -701,13 +576,12 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self.single_observation_space, self.single_action_space = _single_spaces(
-            low, high, params, task
-        )
+        self.single_observation_space, self.single_action_space = _single_spaces(low, high, params)
+        self.observation_layout = OBSERVATION_LAYOUT
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
-        self._batch = _QuadrotorBatch(num_envs, params, terminate_on_collision, low, high, task)
+        self._batch = _QuadrotorBatch(num_envs, params, terminate_on_collision, low, high)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._seeds: list[int | None] = [None] * num_envs
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
@@ -725,50 +599,6 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         return self._batch.state.T.copy()
 
     @property
-    def goal_scale(self) -> float:
-        """Goals of the episodes that start from now on lie at this fraction of their drawn
-        offset from the start position (1: the env's goal box; smaller: a curriculum's nearer
-        goals). The random draws do not change with it.
-
-        Raises:
-            EnvError: set outside (0, 1].
-        """
-        return self._batch.goal_scale
-
-    @goal_scale.setter
-    def goal_scale(self, scale: float) -> None:
-        self._batch.goal_scale = _fraction("goal_scale", scale, zero=False)
-
-    @property
-    def near_goal_share(self) -> float:
-        """The share of the episodes that start from now on whose goal lies at
-        :attr:`near_goal_scale` of its offset from the start (0: none): episodes that begin
-        beside their goal, of holding still at it, mixed into training.
-
-        Raises:
-            EnvError: set outside [0, 1].
-        """
-        return self._batch.near_goal_share
-
-    @near_goal_share.setter
-    def near_goal_share(self, share: float) -> None:
-        self._batch.near_goal_share = _fraction("near_goal_share", share, zero=True)
-
-    @property
-    def near_goal_scale(self) -> float:
-        """The fraction of its drawn offset at which a near-goal episode's goal lies (0.05:
-        within 9 cm of the start for the env's goal box).
-
-        Raises:
-            EnvError: set outside (0, 1].
-        """
-        return self._batch.near_goal_scale
-
-    @near_goal_scale.setter
-    def near_goal_scale(self, scale: float) -> None:
-        self._batch.near_goal_scale = _fraction("near_goal_scale", scale, zero=False)
-
-    @property
     def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]
         """The seed of each sub-env's generator, as ``SyncVectorEnv.np_random_seed`` gives."""
         return tuple(self._seeds)
@@ -779,15 +609,19 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Reset every sub-env.
+        """Reset every sub-env, or those of ``options["reset_mask"]``.
 
         Args:
             seed: ``None`` (keep each sub-env's generator, or seed it randomly the first time),
-                an int ``s`` (sub-env i gets ``s + i``) or one seed per sub-env.
-            options: unused.
+                an int ``s`` (sub-env i gets ``s + i``) or one seed per sub-env; with a mask,
+                only the masked sub-envs' seeds are used.
+            options: ``{"reset_mask": mask}``, a boolean array of shape ``(N,)``: reset only
+                the sub-envs where it is true (the others keep their state and step count);
+                ``None`` or no mask: all of them.
 
         Raises:
-            EnvError: if a list of seeds does not have one entry per sub-env.
+            EnvError: if a list of seeds does not have one entry per sub-env, or the mask is
+                not N booleans.
         """
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
@@ -799,13 +633,23 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
                 raise EnvError(
                     f"seed must have one entry per sub-env ({self.num_envs}), got {len(seeds)}"
                 )
-        for i, single_seed in enumerate(seeds):
+        mask = np.ones(self.num_envs, dtype=np.bool_)
+        if options is not None and "reset_mask" in options:
+            given = np.asarray(options["reset_mask"])
+            if given.dtype != np.bool_ or given.shape != (self.num_envs,):
+                raise EnvError(
+                    f"options['reset_mask'] must be {self.num_envs} booleans, got "
+                    f"{options['reset_mask']!r}"
+                )
+            mask = given
+        for i in np.flatnonzero(mask).tolist():
+            single_seed = seeds[i]
             # As gymnasium.Env.reset: a seed (or a first reset) makes a new generator.
             if single_seed is not None or self._rngs[i] is None:
                 self._rngs[i], self._seeds[i] = seeding.np_random(single_seed)
             self._batch.reset_one(i, self._rng(i))
-        self._elapsed[:] = 0
-        self._autoreset[:] = False
+        self._elapsed[mask] = 0
+        self._autoreset[mask] = False
         return self._batch.observations(), self._info()
 
     def step(
@@ -820,7 +664,34 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         """Apply one motor command per sub-env for 5 ms, autoresetting finished sub-envs."""
         self._batch.check_reset()
         commands = _checked_action(actions, (self.num_envs, 4), "actions")
-        rewards, terminated = self._batch.step(commands)
+        return self._step(self._batch.rotor_command(commands))
+
+    def step_rotor_speeds(
+        self, rotor_speeds: NDArray[Any]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """:meth:`step` with commanded rotor speeds (shape ``(N, 4)`` [rad/s], clipped to
+        ``[0, max_rotor_speed]``) in place of actions, as :meth:`QuadrotorEnv.step_rotor_speeds`.
+        """
+        self._batch.check_reset()
+        speeds = _checked_action(rotor_speeds, (self.num_envs, 4), "rotor_speeds")
+        return self._step(self._batch.clipped_speeds(speeds))
+
+    def _step(
+        self, command: NDArray[np.float64]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        rewards, terminated = self._batch.step(command)
         self._elapsed += 1
         truncated = self._elapsed >= self.max_episode_steps
 

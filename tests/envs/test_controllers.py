@@ -9,7 +9,10 @@ from scipy.spatial.transform import Rotation
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs._dynamics import quaternion_to_euler
 from stlreward.envs.controllers import GeometricController, euler_to_rotation
-from stlreward.envs.quadrotor_v0 import TaskOptions
+from stlreward.envs.quadrotor_v0 import OBSERVATION_LAYOUT
+from stlreward.envs.wrappers.vector import HoverCentredAction
+
+POSITION, GOAL = OBSERVATION_LAYOUT["position"], OBSERVATION_LAYOUT["goal"]
 
 
 def test_euler_to_rotation_matches_scipy_and_the_env_quaternion() -> None:
@@ -24,22 +27,24 @@ def test_euler_to_rotation_matches_scipy_and_the_env_quaternion() -> None:
     np.testing.assert_allclose(euler_to_rotation(euler), zyx, atol=1e-12)
 
 
-def fly(task: TaskOptions, episodes: int = 12, steps: int = 1000) -> np.ndarray:
-    envs = QuadrotorVectorEnv(episodes, task=task, terminate_on_collision=True)
-    controller = GeometricController(task=task)
+def fly(action_scale: float | None, episodes: int = 12, steps: int = 1000) -> np.ndarray:
+    envs = QuadrotorVectorEnv(episodes, terminate_on_collision=True)
+    if action_scale is not None:
+        envs = HoverCentredAction(envs, action_scale)
+    controller = GeometricController(action_scale=action_scale)
     obs, _ = envs.reset(seed=1_000_000)
     distances = []
     for _ in range(steps):
         action, _ = controller.predict(obs)
         obs, _, terminated, _, _ = envs.step(action)
         assert not terminated.any()
-        distances.append(np.linalg.norm(obs[:, 0:3] - obs[:, 12:15], axis=1))
+        distances.append(np.linalg.norm(obs[:, POSITION] - obs[:, GOAL], axis=1))
     return np.array(distances)
 
 
-@pytest.mark.parametrize("task", [TaskOptions(), TaskOptions(action_scale=0.3)])
-def test_controller_reaches_and_holds_every_goal(task: TaskOptions) -> None:
-    distance = fly(task)
+@pytest.mark.parametrize("action_scale", [None, 0.3])
+def test_controller_reaches_and_holds_every_goal(action_scale: float | None) -> None:
+    distance = fly(action_scale)
     start = distance[0]
     assert (start > 0.3).any()
     assert (distance[-200:] < 0.05).all()  # within 5 cm over the whole last second
@@ -50,7 +55,7 @@ def test_controller_hovers_at_a_goal_it_starts_on() -> None:
     envs = QuadrotorVectorEnv(4)
     obs, _ = envs.reset(seed=5)
     controller = GeometricController()
-    obs[:, 12:15] = obs[:, 0:3]  # ask for the current position: hover there
+    obs[:, GOAL] = obs[:, POSITION]  # ask for the current position: hover there
     action, _ = controller.predict(obs)
     speeds = controller.rotor_speeds(obs)
     # the start is nearly level and nearly still: all four rotors near hover speed

@@ -1,0 +1,145 @@
+"""When a quadrotor's episode ends, and what its last step pays. A vector version of each, with
+the same name, is in :mod:`stlreward.envs.wrappers.vector`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from stlreward.envs.wrappers._features import outside_region, rows
+from stlreward.errors import EnvError
+
+__all__ = ["TerminalReward", "TerminateOutsideRegion"]
+
+
+def region_bounds(max_distance: float | None, max_speed: float | None) -> tuple[float, float]:
+    """The bounds as floats, ``inf`` for None.
+
+    Raises:
+        EnvError: for a bound that is not a positive finite number, or neither bound given.
+    """
+    bounds = []
+    for name, bound in (("max_distance", max_distance), ("max_speed", max_speed)):
+        if bound is None:
+            bounds.append(math.inf)
+        elif isinstance(bound, bool) or not (
+            isinstance(bound, int | float) and math.isfinite(bound) and bound > 0
+        ):
+            raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
+        else:
+            bounds.append(float(bound))
+    if max_distance is None and max_speed is None:
+        raise EnvError("TerminateOutsideRegion needs max_distance, max_speed or both")
+    return bounds[0], bounds[1]
+
+
+def check_reward(reward: float) -> float:
+    """``reward`` as a float if it is finite.
+
+    Raises:
+        EnvError: otherwise.
+    """
+    if isinstance(reward, bool) or not (isinstance(reward, int | float) and math.isfinite(reward)):
+        raise EnvError(f"reward must be a finite number, got {reward!r}")
+    return float(reward)
+
+
+class TerminateOutsideRegion(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]):
+    """End the episode (terminated) once the quadrotor is farther than ``max_distance`` from its
+    goal or faster than ``max_speed``.
+
+    A bounded region (gym-pybullet-drones, Learning to Fly: out-of-bounds termination) keeps
+    the data near the task and bounds every term of reward (6): inside it, no step's reward (6)
+    is below :func:`~stlreward.envs.quadrotor_v0.worst_step_reward`. Episodes that end should
+    then pay no better than going on, which :class:`TerminalReward` arranges.
+
+    A vector version of the wrapper exists, with the same name, in
+    :mod:`stlreward.envs.wrappers.vector`.
+
+    Args:
+        env: a quadrotor env, or a wrapper of one.
+        max_distance: the bound on the distance to the goal [m]; None, none.
+        max_speed: the bound on the speed [m/s]; None, none.
+
+    Raises:
+        EnvError: for a bound that is not a positive finite number, or neither bound given.
+
+    Example:
+        >>> import numpy as np
+        >>> from stlreward.envs import QuadrotorEnv
+        >>> env = TerminateOutsideRegion(QuadrotorEnv(), max_distance=2.5, max_speed=5.0)
+        >>> _ = env.reset(seed=0)
+        >>> terminated = False
+        >>> while not terminated:  # full throttle: up and away
+        ...     obs, reward, terminated, truncated, info = env.step(np.ones(4, dtype=np.float32))
+        >>> bool(info["distance_to_goal"] > 2.5 or np.linalg.norm(obs[6:9]) > 5.0)
+        True
+
+    Change logs:
+        v0.2.0 - Initially added.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[NDArray[Any], NDArray[Any]],
+        max_distance: float | None = None,
+        max_speed: float | None = None,
+    ) -> None:
+        super().__init__(env)
+        self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
+
+    def step(
+        self, action: NDArray[Any]
+    ) -> tuple[NDArray[Any], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env; terminated also where the reached state is outside the region."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        distance = np.array([info["distance_to_goal"]], dtype=np.float64)
+        outside = outside_region(rows(info).state, distance, self.max_distance, self.max_speed)
+        return obs, reward, bool(terminated or outside[0]), truncated, info
+
+
+class TerminalReward(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]):
+    """Pay ``reward`` for a step that terminates the episode, in place of the env's reward.
+
+    Where every reward is negative, an episode that can end teaches the agent to end it;
+    a terminal reward no better than the worst rewards of the remaining steps takes that
+    away. For reward (6) inside :class:`TerminateOutsideRegion`'s bounds that is
+    ``worst_step_reward(max_distance, max_speed) / (1 - gamma)``
+    (:func:`~stlreward.envs.quadrotor_v0.worst_step_reward`). Truncated steps keep their reward.
+
+    A vector version of the wrapper exists, with the same name, in
+    :mod:`stlreward.envs.wrappers.vector`.
+
+    Args:
+        env: any env.
+        reward: the reward of a terminating step, a finite number.
+
+    Raises:
+        EnvError: for a reward that is not finite.
+
+    Example:
+        >>> import gymnasium
+        >>> env = TerminalReward(gymnasium.make("CartPole-v1"), reward=-100.0)
+        >>> _ = env.reset(seed=0)
+        >>> terminated = False
+        >>> while not terminated:
+        ...     obs, reward, terminated, truncated, info = env.step(0)
+        >>> reward
+        -100.0
+
+    Change logs:
+        v0.2.0 - Initially added.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], reward: float) -> None:
+        super().__init__(env)
+        self.terminal_reward = check_reward(reward)
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env; a terminating step pays ``reward``."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, self.terminal_reward if terminated else reward, terminated, truncated, info
