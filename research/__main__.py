@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 
-from research import by_step, flights, rewards, selection
+from research import by_step, comparison, flights, rewards, selection
 from research._study import QuadrotorConfig
 from stlreward.experiments.config import load_config
 
@@ -40,6 +40,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     commands.add_parser("filtering", help="how often BHNR under filtering is non-zero (JSON)")
     binding = commands.add_parser("slices", help="which conjunct of spec (7) decides BHNR")
     binding.add_argument("root", type=Path)
+    compare = commands.add_parser("compare", help=comparison.__doc__.splitlines()[0])
+    compare.add_argument("arms", nargs="+", help="LABEL=FOLDER:ARM, the reference first")
+    compare.add_argument(
+        "--steps", default="1,2,3,4,6,8", help="by-step table: env steps in millions"
+    )
+    compare.add_argument("--no-fly", action="store_true", help="no peak rate (no re-flights)")
+    compare.add_argument("--figure", type=Path, help="write hold against env steps here")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     if args.command == "filtering":
@@ -58,6 +65,12 @@ def main(argv: Sequence[str] | None = None) -> None:
             args.root, [int(seed) for seed in args.seeds.split(",")]
         ),
         "slices": lambda: rewards.slices_lines(args.root),
+        "compare": lambda: comparison.lines(
+            [comparison.Arm.parse(text) for text in args.arms],
+            [float(step) * 1e6 for step in args.steps.split(",")],
+            fly=not args.no_fly,
+            figure_path=args.figure,
+        ),
     }[args.command]()
     print("\n".join(lines))
 

@@ -119,7 +119,8 @@ class Cell:
 
     Attributes:
         values: each swept setting (dotted path) to its value here (JSON values).
-        tag: the words of the cell's run ids, e.g. ``"partial_length=15__semantics=smooth"``.
+        tag: the words of the cell's run ids, e.g. ``"partial_length=15__semantics=smooth"``;
+            in a ``[[grid]]`` sweep led by the cell's arms (``"bhnr__semantics=agm"``).
         config: the case study's config of the cell (base settings and these values).
     """
 
@@ -295,10 +296,14 @@ def sweep_from_mapping(data: Mapping[str, Any], where: str = "sweep") -> Sweep:
         grid_base = _with(base_data, runs)
         group = Grid(runs, _settings(case.config_class, grid_base, rest, here))
         grids.append(group)
-        for cell in _cells(case.config_class, grid_base, group.settings, here):
+        for product_cell in _cells(case.config_class, grid_base, group.settings, here):
+            # named by its arms too: grids with other arms may sweep nothing or the same values
+            arms_word = ",".join(product_cell.config.arms)
+            tag = "__".join(word for word in (arms_word, product_cell.tag) if word)
+            cell = dataclasses.replace(product_cell, tag=tag)
             if cell.tag in seen:
                 raise ConfigError(
-                    f"{here}: two grids give a cell the same settings ({cell.tag or 'the base'},"
+                    f"{here}: two grids give a cell the same arms and settings ({cell.tag},"
                     f" as grid {seen[cell.tag]} does); their runs would share folders: merge them"
                 )
             seen[cell.tag] = number

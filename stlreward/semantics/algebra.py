@@ -35,6 +35,7 @@ Example:
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -463,11 +464,17 @@ CLASSICAL: Algebra = _Classical()
 FILTERING = Filtering()
 _NAMED = {"classical": CLASSICAL, "filtering": FILTERING}
 SEMANTICS = ("classical", "filtering", "smooth", "agm", "cumulative")
-"""The semantics a name selects (``semantics="agm"``, the CLI's ``--semantics``, configs)."""
+"""The semantics a name selects (``semantics="agm"``, the CLI's ``--semantics``, configs);
+``"smooth(temperature=T)"``, the smooth algebra's name, selects it at temperature T."""
+_SMOOTH_NAME = re.compile(r"smooth\(temperature=([^()]*)\)")
 
 
 def resolve_semantics(semantics: str | Algebra) -> Algebra:
     """The algebra a name in :data:`SEMANTICS` selects (defaults for smooth, agm), or an Algebra.
+
+    Example:
+        >>> resolve_semantics("smooth(temperature=0.05)") == Smooth(0.05)
+        True
 
     Raises:
         SemanticsError: an unknown name or an object that is not an Algebra.
@@ -479,6 +486,17 @@ def resolve_semantics(semantics: str | Algebra) -> Algebra:
             return _NAMED[semantics]
         if semantics == "smooth":
             return Smooth()
+        # The smooth algebra's own name, so that a config (a string) can set its temperature.
+        temperature = _SMOOTH_NAME.fullmatch(semantics.replace(" ", ""))
+        if temperature is not None:
+            try:
+                value = float(temperature.group(1))
+            except ValueError:
+                raise SemanticsError(
+                    f"{semantics!r}: the temperature must be a number, "
+                    f"received {temperature.group(1)!r}"
+                ) from None
+            return Smooth(value)
         # Their modules build on this one, so they are imported where first asked for.
         if semantics == "agm":
             from stlreward.semantics.agm import AGM

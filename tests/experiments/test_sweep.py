@@ -167,7 +167,12 @@ def test_several_grids_are_their_cells_each_with_its_own_arms_and_seeds() -> Non
     ]
     sweep = sweep_from_mapping(tiny(grids, seeds=2))  # type: ignore[arg-type]
     assert not sweep.is_product
-    assert [cell.tag for cell in sweep.cells] == ["", "rate=0.5", "rate=2.0", "width=3"]
+    assert [cell.tag for cell in sweep.cells] == [
+        "plain",
+        "shaped__rate=0.5",
+        "shaped__rate=2.0",
+        "shaped__width=3",
+    ]
     assert [spec.run_id for spec in sweep.run_specs()] == [
         "plain__seed0",
         "plain__seed1",
@@ -183,7 +188,7 @@ def test_several_grids_are_their_cells_each_with_its_own_arms_and_seeds() -> Non
 
 
 def test_grids_that_give_two_cells_the_same_settings_are_refused() -> None:
-    with pytest.raises(ConfigError, match="grid 3: two grids give a cell the same settings"):
+    with pytest.raises(ConfigError, match="grid 3: two grids give a cell the same arms and"):
         sweep_from_mapping(tiny([{"rate": [1]}, {"rate": [2]}, {"rate": [1]}]))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="grid 2: rate is set in both base and grid"):
         sweep_from_mapping(tiny([{"arms": ["plain"]}, {"rate": [2]}], rate=3.0))  # type: ignore[arg-type]
@@ -210,7 +215,7 @@ def test_a_sweep_of_several_grids_runs_resumes_and_summarises(tmp_path: Path) ->
     assert "Finished runs: 4 of 4" in text
     assert "2 grids" in text
     assert "sensitivity-" not in text  # not a product: no setting's effect along the others
-    for tag in ("base settings", "rate=0.5", "rate=2.0"):
+    for tag in ("plain", "shaped__rate=0.5", "shaped__rate=2.0"):
         assert f"### {tag}\n" in text
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -71,6 +72,27 @@ def test_smooth_tends_to_classical(phi: sr.Formula, trace: dict) -> None:
     finite = np.isfinite(classical)
     np.testing.assert_array_equal(smooth[~finite], classical[~finite])
     np.testing.assert_allclose(smooth[finite], classical[finite], atol=1e-3)
+
+
+@pytest.mark.parametrize("temperature", [0.05, 2.0, 1e-3])
+def test_the_smooth_algebras_name_selects_it_at_its_temperature(temperature: float) -> None:
+    algebra = sr.Smooth(temperature)
+    trace = {"x": np.array([0.3, -0.1, 0.2]), "y": np.array([1.0, 0.0, -1.0])}
+    by_name = sr.robustness("G(x > 0 & y < 0.5)", trace, semantics=algebra.name)
+    np.testing.assert_array_equal(by_name, sr.robustness("G(x > 0 & y < 0.5)", trace, algebra))
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("smooth(temperature=abc)", "temperature must be a number, received 'abc'"),
+        ("smooth(temperature=-1)", "positive, finite temperature, received -1.0"),
+        ("smooth(temp=1)", "unknown semantics"),
+    ],
+)
+def test_a_bad_smooth_name_is_refused_naming_it(name: str, message: str) -> None:
+    with pytest.raises(sr.errors.SemanticsError, match=re.escape(message)):
+        sr.robustness("x > 0", {"x": np.zeros(2)}, semantics=name)
 
 
 @SETTINGS
