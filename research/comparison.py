@@ -4,8 +4,8 @@ Each arm is ``LABEL=FOLDER:ARM`` (a run folder of ``stlreward experiment`` or a 
 arm's name in it; ``FOLDER:ARM`` alone is labelled by the arm). The first arm is the reference
 the others are tested against (Mann–Whitney U, two-sided, the seeds as samples)::
 
-    python -m research compare vanilla=runs/sos-vanilla:vanilla agm=runs/sos-agm:bhnr_scaled \\
-        --figure docs/results/quadrotor-spec-or-semantics.png
+    python -m research compare vanilla=runs/sos-vanilla:vanilla agm=runs/sos-agm:bhnr_scaled
+    python -m research compare vanilla=runs/v:vanilla agm=runs/a:bhnr_scaled --figure hold.png
 
 - **Final**: every finished run's ``result.json`` (the policy the run reports, chosen on
   validation episodes where the config selects), mean [95 % CI] over seeds: hold, success,
