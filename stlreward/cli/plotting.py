@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from stlreward.errors import DependencyNotInstalled
+from stlreward.experiments.plotting import pyplot
 
 __all__ = ["plot_robustness", "supported_formats"]
 
@@ -19,13 +19,9 @@ def supported_formats() -> set[str]:
     Raises:
         DependencyNotInstalled: matplotlib is missing.
     """
-    try:
-        import matplotlib
+    pyplot()  # matplotlib on its headless backend, or the error naming the extra
+    from matplotlib.backend_bases import FigureCanvasBase
 
-        matplotlib.use("Agg")
-        from matplotlib.backend_bases import FigureCanvasBase
-    except ImportError:
-        raise DependencyNotInstalled("--plot needs matplotlib: pip install matplotlib") from None
     return set(FigureCanvasBase.get_supported_filetypes())
 
 
@@ -49,10 +45,7 @@ def plot_robustness(
         time: the samples' times (a trace's time column), shape (T,).
         panel_titles: a title above each robustness panel (e.g. its sub-formula), one per curve.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only: no display on servers and CI
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(1 + len(curves), 1, sharex=True, figsize=(8, 2.2 * (1 + len(curves))))
 

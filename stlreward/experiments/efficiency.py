@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.experiments.plotting import pyplot
 from stlreward.experiments.report import read_csv
 from stlreward.experiments.stats import mean_ci
 
@@ -172,10 +173,7 @@ def plot_share_solved(
     path: Path, results: Sequence[ArmEfficiency], colours: Mapping[str, str], title: str
 ) -> Path:
     """The share of seeds solved against env steps, one step curve per arm."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     budget = max(r.budget for r in results)
     grid = np.linspace(0, budget, 401)

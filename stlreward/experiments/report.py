@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from stlreward.experiments.plotting import pyplot
 from stlreward.experiments.records import RESULT_FILE, ExperimentError, NoRunsError, load_record
 from stlreward.experiments.stats import MIN_SEEDS, band, mean_ci, moving_average, step_curve
 
@@ -306,10 +307,7 @@ def plot_learning(
         panels: (key in eval.csv, axis label) for the panels after the first.
         training: the first panel (default: training episode length).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     grid = np.linspace(0, steps, 101)[1:]
     fig, axes = plt.subplots(1, 1 + len(panels), figsize=(5.2 * (1 + len(panels)), 3.8))
@@ -410,10 +408,7 @@ def plot_trajectories(
     Raises:
         NoRunsError: no run of any arm left the file (a FileNotFoundError).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     found = {arm: runs[0][0] / file for arm, runs in arms.items() if (runs[0][0] / file).exists()}
     if not found:

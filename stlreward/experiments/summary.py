@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from stlreward.experiments.plotting import pyplot
 from stlreward.experiments.records import ExperimentError, NoRunsError, load_record
 from stlreward.experiments.report import ARM_COLOURS, Metric, plot_learning, results_table
 from stlreward.experiments.stats import mean_ci
@@ -163,10 +164,7 @@ def _plot_sensitivity(
     or more), other values on evenly spaced ticks in grid order. A point where only k of the
     n runs have the metric (steps to solve) is marked k/n.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.transforms import ScaledTranslation
 
     names = setting_names(list(keys))
