@@ -59,9 +59,8 @@ def filtering() -> dict[str, dict[str, float]]:
     """:func:`reward_shares` on the learning design's 20 held-out episodes, flown by the
     reference controller (which reaches every goal) and by open-loop hover."""
     config = learning_design()
-    task = config.env.task(config.learner.gamma)
     flown: dict[str, Any] = {
-        "reference controller": GeometricController(task=task),
+        "reference controller": GeometricController(action_scale=config.env.action_scale),
         "open-loop hover": Hover(),
     }
     return {
