@@ -74,3 +74,35 @@ def test_importing_stlreward_imports_no_rl_library() -> None:
     modules = set(result.stdout.split())
     for heavy in ("gymnasium", "torch", "stable_baselines3", "matplotlib"):
         assert heavy not in modules
+
+
+def _imported_modules(path: Path) -> set[str]:
+    """The package's modules that ``path`` imports (``stlreward.semantics.agm``, ...)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module.startswith("stlreward."):
+                found.add(node.module)
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names if alias.name.startswith("stlreward.")}
+    return found
+
+
+def test_no_module_imports_one_that_imports_it_back() -> None:
+    """No import circle, not even one hidden inside a function."""
+    root = PACKAGE.parent
+    graph = {}
+    for path in PACKAGE.rglob("*.py"):
+        name = ".".join(path.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+        graph[name] = {module for module in _imported_modules(path) if module != name}
+    for start, imports in graph.items():
+        if start.endswith("__init__") or (PACKAGE.parent / start.replace(".", "/")).is_dir():
+            continue  # a package's __init__ re-exports its modules: not a circle
+        seen, todo = set(), list(imports)
+        while todo:
+            module = todo.pop()
+            if module in seen or (root / module.replace(".", "/")).is_dir():
+                continue  # packages are their __init__: re-exports, left out above
+            seen.add(module)
+            todo.extend(graph.get(module, ()))
+        assert start not in seen, f"{start} imports a module that imports it back"

@@ -24,7 +24,7 @@ from stlreward.cli.sweep import add_sweep_commands
 from stlreward.errors import SignalShapeError, STLError, STLSyntaxError, UsageError
 from stlreward.experiments import registry
 from stlreward.semantics import Algebra, Smooth, compile_formula, explain, robustness
-from stlreward.semantics.algebra import SEMANTICS, resolve_semantics
+from stlreward.semantics.named import SEMANTICS, resolve_semantics
 
 __all__ = ["main"]
 

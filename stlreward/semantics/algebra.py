@@ -35,7 +35,6 @@ Example:
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -61,8 +60,6 @@ __all__ = [
     "Smooth",
     "CLASSICAL",
     "FILTERING",
-    "SEMANTICS",
-    "resolve_semantics",
 ]
 
 BinaryOp = Callable[[Array, Array], Array]
@@ -462,55 +459,3 @@ class _Classical(Algebra):
 
 CLASSICAL: Algebra = _Classical()
 FILTERING = Filtering()
-_NAMED = {"classical": CLASSICAL, "filtering": FILTERING}
-SEMANTICS = ("classical", "filtering", "smooth", "agm", "cumulative")
-"""The semantics a name selects (``semantics="agm"``, the CLI's ``--semantics``, configs);
-``"smooth(temperature=T)"``, the smooth algebra's name, selects it at temperature T."""
-_SMOOTH_NAME = re.compile(r"smooth\(temperature=([^()]*)\)")
-
-
-def resolve_semantics(semantics: str | Algebra) -> Algebra:
-    """The algebra a name in :data:`SEMANTICS` selects (defaults for smooth, agm), or an Algebra.
-
-    Example:
-        >>> resolve_semantics("smooth(temperature=0.05)") == Smooth(0.05)
-        True
-
-    Raises:
-        SemanticsError: an unknown name or an object that is not an Algebra.
-    """
-    if isinstance(semantics, Algebra):
-        return semantics
-    if isinstance(semantics, str):
-        if semantics in _NAMED:
-            return _NAMED[semantics]
-        if semantics == "smooth":
-            return Smooth()
-        # The smooth algebra's own name, so that a config (a string) can set its temperature.
-        temperature = _SMOOTH_NAME.fullmatch(semantics.replace(" ", ""))
-        if temperature is not None:
-            try:
-                value = float(temperature.group(1))
-            except ValueError:
-                raise SemanticsError(
-                    f"{semantics!r}: the temperature must be a number, "
-                    f"received {temperature.group(1)!r}"
-                ) from None
-            return Smooth(value)
-        # Their modules build on this one, so they are imported where first asked for.
-        if semantics == "agm":
-            from stlreward.semantics.agm import AGM
-
-            return AGM()
-        if semantics == "cumulative":
-            from stlreward.semantics.cumulative import Cumulative
-
-            return Cumulative()
-        raise SemanticsError(
-            f"unknown semantics {semantics!r}; use one of {', '.join(map(repr, SEMANTICS))}, "
-            "stlreward.Smooth(temperature=...), stlreward.AGM(scale=...), "
-            "stlreward.Cumulative(part=...) or an stlreward.Algebra"
-        )
-    raise SemanticsError(
-        f"semantics must be a name or an stlreward.Algebra, received {type(semantics).__name__}"
-    )

@@ -72,7 +72,8 @@ from stlreward.logic.traversal import (
 )
 from stlreward.semantics._inputs import prepare_signals
 from stlreward.semantics._windows import reverse_time, sliding_reduce
-from stlreward.semantics.algebra import Algebra, resolve_semantics
+from stlreward.semantics.algebra import Algebra
+from stlreward.semantics.named import resolve_semantics
 
 __all__ = ["Plan", "compile_formula", "robustness"]
 

@@ -107,7 +107,7 @@ def test_window_counts() -> None:
 )
 def test_past_windows_equal_loop(length, lo, width, semantics, seed) -> None:
     """H and O over [t-hi, t-lo] on traces long enough for van Herk's O(T) path."""
-    algebra = sr.semantics.algebra.resolve_semantics(semantics)
+    algebra = sr.semantics.named.resolve_semantics(semantics)
     x = np.random.default_rng(seed).uniform(0, 1, size=length)
     hi = None if width is None else lo + width - 1
     for method, op, identity in (
