@@ -164,11 +164,11 @@ def evaluations(arm: Arm) -> dict[int, dict[float, dict[str, float]]]:
 
 
 def at_step(evals: dict[int, dict[float, dict[str, float]]], step: float, key: str) -> np.ndarray:
-    """Each seed's ``key`` at its evaluation nearest ``step`` within 1 % of it (a run that has
+    """Each seed's ``key`` at its evaluation nearest ``step`` within 5 % of it (a run that has
     not come that far has none)."""
     values = []
     for rows in evals.values():
-        near = [at for at in rows if abs(at - step) <= 0.01 * step]
+        near = [at for at in rows if abs(at - step) <= 0.05 * step]
         if near:
             values.append(rows[min(near, key=lambda at: abs(at - step))][key])
     return np.array(values, dtype=float)
