@@ -402,7 +402,7 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         self.render_mode = render_mode
         self.observation_space, self.action_space = _single_spaces(low, high, params)
         self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high)
-        self.observation_layout = OBSERVATION_LAYOUT
+        self.observation_layout = dict(OBSERVATION_LAYOUT)  # a dict pickles; a mappingproxy not
 
     @property
     def params(self) -> QuadrotorParams:
@@ -577,7 +577,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.single_observation_space, self.single_action_space = _single_spaces(low, high, params)
-        self.observation_layout = OBSERVATION_LAYOUT
+        self.observation_layout = dict(OBSERVATION_LAYOUT)  # a dict pickles; a mappingproxy not
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 

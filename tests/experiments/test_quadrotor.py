@@ -15,7 +15,8 @@ import pytest
 import stlreward as sr
 from stlreward.cli.main import main
 from stlreward.envs import QuadrotorVectorEnv
-from stlreward.envs.quadrotor_v0 import DT
+from stlreward.envs.quadrotor_v0 import DT, worst_step_reward
+from stlreward.envs.wrappers.vector import TerminalReward
 from stlreward.experiments import arms
 from stlreward.experiments.config import ConfigError, from_mapping, load_config
 from stlreward.experiments.logs import steps_to_solve, summary
@@ -219,7 +220,7 @@ def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
     # the ignored columns are the position and the goal, and only those ...
     assert ignored == (0, 1, 2, 12, 13, 14)
     # ... whose difference the policy still sees
-    env = QuadrotorVectorEnv(3, task=config.env.task(config.learner.gamma))
+    env = quadrotor.vector_env(3, config.env, config.learner.gamma)
     obs, _ = env.reset(seed=0)
     position, goal = obs[:, list(ignored[:3])], obs[:, list(ignored[3:])]
     np.testing.assert_allclose(obs[:, 16:19], goal - position, atol=1e-6)
@@ -236,7 +237,7 @@ def test_a_heading_policy_reads_its_velocity_in_the_heading_frame_only() -> None
     )
     ignored = config.learner.ppo_settings().policy_ignores
     assert sorted(ignored) == [0, 1, 2, 6, 7, 8, 12, 13, 14]
-    env = QuadrotorVectorEnv(3, task=config.env.task(config.learner.gamma))
+    env = quadrotor.vector_env(3, config.env, config.learner.gamma)
     obs, _ = env.reset(seed=0)
     assert obs.shape == (3, 26)
     # what it reads instead: the same speed and height change, turned by the yaw
@@ -259,7 +260,7 @@ def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_va
     assert config.learner.ppo_settings(fixed).fixed_scales == fixed
     assert config.ppo_settings().fixed_scales == fixed  # what training uses
     # those columns are the integral's (the env appends it last): 0 at a reset, far from goals
-    env = QuadrotorVectorEnv(2, task=config.env.task(config.learner.gamma))
+    env = quadrotor.vector_env(2, config.env, config.learner.gamma)
     obs, _ = env.reset(seed=0)
     assert obs.shape == (2, 26)
     np.testing.assert_array_equal(obs[:, 23:26], 0.0)
@@ -481,10 +482,20 @@ def test_learning_design_is_valid_and_keeps_table_ii_as_the_default() -> None:
     design = quadrotor.learning_design()
     assert design.env.terminate_on_collision and design.env.action_scale == 0.15  # noqa: PT018
     assert design.shaping.terminal_reward == pytest.approx(-60.5 / (1 - design.learner.gamma))
-    task = design.env.task(design.learner.gamma)
+    terminal = _terminal_reward(quadrotor.vector_env(1, design.env, design.learner.gamma))
     # ending an episode never pays: no step inside the region is as bad as the terminal reward
-    assert task.terminal_reward is not None and task.terminal_reward < -1.0  # noqa: PT018
-    assert QuadrotorConfig().env.task(0.95).terminal_reward is None  # Table II: no termination
+    assert terminal == pytest.approx(worst_step_reward(2.5, 5.0) / (1 - design.learner.gamma))
+    assert terminal < -1.0
+    # Table II: the paper's env itself, no termination
+    assert isinstance(quadrotor.vector_env(1, QuadrotorConfig().env, 0.95), QuadrotorVectorEnv)
+
+
+def _terminal_reward(env: object) -> float | None:
+    while not isinstance(env, TerminalReward):
+        if not hasattr(env, "env"):
+            return None
+        env = env.env
+    return env.terminal_reward
 
 
 def test_reference_controller_flies_the_evaluation_episodes() -> None:

@@ -10,7 +10,7 @@ step after an episode's end is that sub-env's reset.
 
 from __future__ import annotations
 
-from types import MappingProxyType
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -26,7 +26,7 @@ from stlreward.errors import EnvError
 
 def _widened(
     space: gym.Space[Any], feature: Feature, layout: Any
-) -> tuple[spaces.Box, MappingProxyType[str, slice]]:
+) -> tuple[spaces.Box, dict[str, slice]]:
     if not isinstance(space, spaces.Box) or len(space.shape) != 1:
         raise EnvError(f"the observation space must be a flat Box, got {space!r}")
     if feature.name in layout:
@@ -37,8 +37,8 @@ def _widened(
         np.concatenate([space.high, feature.high]).astype(np.float32),
         dtype=np.float32,
     )
-    named = {**layout, feature.name: slice(width, width + feature.low.size)}
-    return box, MappingProxyType(named)
+    # a dict, so that the env pickles (checkpoints hold it)
+    return box, {**layout, feature.name: slice(width, width + feature.low.size)}
 
 
 def _appended(obs: NDArray[Any], values: NDArray[np.float64]) -> NDArray[np.float32]:
@@ -100,7 +100,7 @@ class VectorFeatureObservation(VectorWrapper):
     def reset(
         self,
         *,
-        seed: int | list[int] | None = None,
+        seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset the sub-envs (all, or ``options["reset_mask"]``) and their features."""

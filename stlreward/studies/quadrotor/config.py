@@ -3,14 +3,15 @@ across sections, and the learning design (:data:`LEARNING_DESIGN`)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar, Literal
 
-from stlreward.envs.quadrotor_v0 import (
-    DT,
-    TaskOptions,
-    worst_step_reward,
-)
+from gymnasium.vector import AutoresetMode
+
+from stlreward.envs.quadrotor_v0 import DT, QuadrotorVectorEnv, worst_step_reward
+from stlreward.envs.wrappers import vector as wrappers
+from stlreward.errors import EnvError
 from stlreward.experiments import arms
 from stlreward.experiments.config import (
     ConfigError,
@@ -18,7 +19,7 @@ from stlreward.experiments.config import (
     from_mapping,
 )
 from stlreward.learners.batched import EnvSeeding, LearnerError
-from stlreward.learners.ppo import PPOSettings
+from stlreward.learners.ppo import BatchEnv, PPOSettings
 from stlreward.studies.quadrotor.task import POLICY_HIDES, SIGNALS, SPEC
 
 
@@ -202,27 +203,46 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.heading_frame and not self.extended_observation:
             raise ConfigError("env.heading_frame needs env.extended_observation = true")
+        try:  # the wrappers' own checks (a scale in (0, 1], positive bounds and radii)
+            self.observation_layout()
+        except EnvError as error:
+            raise ConfigError(f"env: {error}") from None
 
-    def task(self, gamma: float) -> TaskOptions:
-        """The env's task options. With both bounds set, a terminating step's reward (6) is the
+    def wrap(self, envs: QuadrotorVectorEnv, gamma: float) -> BatchEnv:
+        """``envs`` under the wrappers this section asks for, in the order that gives the
+        published runs' observation layout. With both bounds set, a terminating step pays the
         worst reward (6) inside them discounted over all later steps, so that for the vanilla
-        arm no episode end is ever better than staying."""
-        bounded = self.max_distance is not None and self.max_speed is not None
-        terminal = (
-            worst_step_reward(self.max_distance, self.max_speed) / (1.0 - gamma)  # type: ignore[arg-type]
-            if bounded
-            else None
-        )
-        return TaskOptions(
-            action_scale=self.action_scale,
-            max_distance=self.max_distance,
-            max_speed=self.max_speed,
-            terminal_reward=terminal,
-            extended_observation=self.extended_observation,
-            near_goal_error=self.near_goal_error,
-            error_integral=self.error_integral,
-            heading_frame=self.heading_frame,
-        )
+        arm no episode end is ever better than staying.
+
+        Raises:
+            EnvError: for a setting a wrapper refuses.
+        """
+        frame = "heading" if self.heading_frame else "world"
+        wrapped: Any = envs
+        if self.action_scale is not None:
+            wrapped = wrappers.HoverCentredAction(envs, self.action_scale)
+        if self.max_distance is not None or self.max_speed is not None:
+            wrapped = wrappers.TerminateOutsideRegion(wrapped, self.max_distance, self.max_speed)
+        if self.max_distance is not None and self.max_speed is not None:
+            worst = worst_step_reward(self.max_distance, self.max_speed) / (1.0 - gamma)
+            wrapped = wrappers.TerminalReward(wrapped, worst)
+        if self.extended_observation:
+            wrapped = wrappers.GoalRelativeObservation(wrapped, frame)
+            wrapped = wrappers.RotorSpeedObservation(wrapped)
+        if self.heading_frame:
+            wrapped = wrappers.HeadingVelocityObservation(wrapped)
+        if self.near_goal_error is not None:
+            wrapped = wrappers.NearGoalErrorObservation(wrapped, self.near_goal_error, frame)
+        if self.error_integral is not None:
+            wrapped = wrappers.ErrorIntegralObservation(wrapped, self.error_integral, frame)
+        result: BatchEnv = wrapped
+        return result
+
+    def observation_layout(self) -> Mapping[str, slice]:
+        """The slices of the wrapped env's observation, by name."""
+        one = QuadrotorVectorEnv(1, autoreset_mode=AutoresetMode.SAME_STEP)
+        layout: Mapping[str, slice] = self.wrap(one, 0.5).observation_layout  # type: ignore[attr-defined]
+        return layout
 
 
 @dataclass(frozen=True)
@@ -288,8 +308,8 @@ class QuadrotorConfig:
         radius = self.env.error_integral
         if self.learner.error_integral_scale != "clip" or radius is None:
             return ()
-        last = self.env.task(self.learner.gamma).obs_dim
-        return tuple((index, float(radius)) for index in range(last - 3, last))
+        columns = self.env.observation_layout()["error_integral"]
+        return tuple((index, float(radius)) for index in range(columns.start, columns.stop))
 
     def __post_init__(self) -> None:
         arms.check_runs(self, DT, SIGNALS)
@@ -415,7 +435,7 @@ def learning_design() -> QuadrotorConfig:
     """The defaults with :data:`LEARNING_DESIGN` applied (every arm the same).
 
     Example:
-        >>> round(learning_design().env.task(0.99).terminal_reward, 3)
-        -3.158
+        >>> learning_design().env.observation_layout()["error_integral"]
+        slice(29, 32, None)
     """
     return from_mapping(QuadrotorConfig, LEARNING_DESIGN, where="LEARNING_DESIGN")

@@ -14,12 +14,10 @@ from numpy.typing import NDArray
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
 from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.controllers import GeometricController
-from stlreward.envs.quadrotor_v0 import (
-    DEFAULT_MAX_EPISODE_STEPS,
-    DT,
-)
+from stlreward.envs.quadrotor_v0 import DEFAULT_MAX_EPISODE_STEPS, DT, OBSERVATION_LAYOUT
 from stlreward.experiments.logs import summary
 from stlreward.experiments.records import write_json_atomic
+from stlreward.learners.ppo import BatchEnv
 from stlreward.semantics import robustness
 from stlreward.studies.quadrotor.config import (
     EnvConfig,
@@ -33,19 +31,25 @@ from stlreward.studies.quadrotor.task import (
     GOAL_TIME,
     HOLD_TIME,
     MAX_RATE,
+    SIGNALS,
     SPEC,
 )
 
+POSITION, GOAL, BODY_RATE, COLLISION = (
+    OBSERVATION_LAYOUT[name] for name in ("position", "goal", "body_rate", "collision")
+)
 
-def vector_env(num_envs: int, env: EnvConfig, gamma: float) -> QuadrotorVectorEnv:
-    """The batched env of ``num_envs`` workers with the experiment's task, 5-s episodes."""
-    return QuadrotorVectorEnv(
+
+def vector_env(num_envs: int, env: EnvConfig, gamma: float) -> BatchEnv:
+    """The batched env of ``num_envs`` workers with the experiment's task, 5-s episodes: the
+    paper's env under the wrappers of the ``[env]`` section (:meth:`EnvConfig.wrap`)."""
+    quadrotors = QuadrotorVectorEnv(
         num_envs,
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
         terminate_on_collision=env.terminate_on_collision,
         autoreset_mode=AutoresetMode.SAME_STEP,
-        task=env.task(gamma),
     )
+    return env.wrap(quadrotors, gamma)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -56,7 +60,8 @@ class Episodes(NamedTuple):
     """Evaluation episodes, padded to the longest.
 
     Attributes:
-        states: observations, shape ``(episodes, T + 1, 16)``: the reset observation, then the
+        states: observations, shape ``(episodes, T + 1, D)`` for the env's D values (32 in
+            the learning design): the reset observation, then the
             state each action reached; rows past an episode's end are NaN.
         rewards: reward (6) of each step, shape ``(episodes, T)``, NaN past the end.
         lengths: steps per episode, shape ``(episodes,)``.
@@ -134,9 +139,10 @@ def episode_metrics(episodes: Episodes) -> dict[str, NDArray[np.float64]]:
 
 def _metrics(states: NDArray[np.float64], rewards: NDArray[np.float64]) -> dict[str, float]:
     # states: shape [T, 16], the state each of the episode's T actions reached
-    distance = np.linalg.norm(states[:, 0:3] - states[:, 12:15], axis=1)
+    position, goal = states[:, POSITION], states[:, GOAL]
+    distance = np.linalg.norm(position - goal, axis=1)
     reached = distance[: round(GOAL_TIME / DT)] <= GOAL_RADIUS
-    signals = {"pos": states[:, 0:3], "goal": states[:, 12:15], "omega": states[:, 9:12]}
+    signals = {name: states[:, columns] for name, columns in SIGNALS.items()}
     rho = robustness(SPEC, signals, "classical", DT)[0]
     hold_steps = round(HOLD_TIME / DT)
     full = len(distance) == DEFAULT_MAX_EPISODE_STEPS
@@ -146,8 +152,8 @@ def _metrics(states: NDArray[np.float64], rewards: NDArray[np.float64]) -> dict[
         # sample k is the state after k + 1 control periods
         "time_to_goal": float((np.argmax(reached) + 1) * DT) if reached.any() else math.nan,
         "final_distance": float(distance[-1]),
-        "rate_violation": float((np.linalg.norm(states[:, 9:12], axis=1) > MAX_RATE).mean()),
-        "crash": float(states[:, 15].any()),
+        "rate_violation": float((np.linalg.norm(states[:, BODY_RATE], axis=1) > MAX_RATE).mean()),
+        "crash": float(states[:, COLLISION].any()),
         # how long it flew before a crash or leaving the region ended it (5 s: the whole episode)
         "flight_time": float(len(distance) * DT),
         "satisfied": float(rho > 0),
@@ -173,10 +179,8 @@ def reference_result(config: QuadrotorConfig, folder: Path | None = None) -> dic
     With ``folder``, also saves its paths (``trajectories.npz``) and metrics (``metrics.json``)
     there.
     """
-    task = config.env.task(config.learner.gamma)
-    episodes = rollout(
-        GeometricController(task=task), config.evaluation, config.env, config.learner.gamma
-    )
+    controller = GeometricController(action_scale=config.env.action_scale)
+    episodes = rollout(controller, config.evaluation, config.env, config.learner.gamma)
     metrics = episode_metrics(episodes)
     result: dict[str, Any] = {
         key: None if math.isnan(value) else value for key, value in summary(metrics).items()
@@ -194,6 +198,6 @@ def save_trajectories(path: Path, episodes: Episodes, count: int) -> None:
     """The first ``count`` episodes' positions (reset state first) and goals, for the 3-D plot."""
     np.savez_compressed(
         path,
-        positions=episodes.states[:count, :, 0:3],
-        goals=episodes.states[:count, 0, 12:15],
+        positions=episodes.states[:count, :, POSITION],
+        goals=episodes.states[:count, 0, GOAL],
     )

@@ -4,19 +4,29 @@ from __future__ import annotations
 
 import math
 
+from stlreward.envs import QUADROTOR_ID
+from stlreward.envs.quadrotor_v0 import OBSERVATION_LAYOUT
 from stlreward.experiments import arms
 
-ENV_ID = "stlreward/Quadrotor-v0"
+ENV_ID = QUADROTOR_ID
 SPEC = "G(F[0,5](norm(pos - goal) <= 0.05) & norm(omega) <= 5 deg/s)"
-SIGNALS = {"pos": slice(0, 3), "goal": slice(12, 15), "omega": slice(9, 12)}
+SIGNALS = {
+    "pos": OBSERVATION_LAYOUT["position"],
+    "goal": OBSERVATION_LAYOUT["goal"],
+    "omega": OBSERVATION_LAYOUT["body_rate"],
+}
 """Spec (7)'s signals in the observation: position, goal, body rates (vector signals)."""
-ABSOLUTE_COLUMNS = tuple(
-    column for name in ("pos", "goal") for column in range(SIGNALS[name].start, SIGNALS[name].stop)
-)
+
+
+def _columns(*names: str) -> tuple[int, ...]:
+    return tuple(i for name in names for i in range(*OBSERVATION_LAYOUT[name].indices(10**6)))
+
+
+ABSOLUTE_COLUMNS = _columns("position", "goal")
 """The observation's absolute coordinates, the position and the goal, which
 ``learner.policy_inputs = "relative"`` hides from the policy (the dynamics depend on neither,
 only on the goal relative to the position; the ground aside)."""
-VELOCITY_COLUMNS = (6, 7, 8)
+VELOCITY_COLUMNS = _columns("velocity")
 """The world-frame velocity, which ``learner.policy_inputs = "heading"`` also hides: the
 policy reads it in the heading frame (``env.heading_frame``)."""
 POLICY_HIDES = {

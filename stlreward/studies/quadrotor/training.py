@@ -17,7 +17,6 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.utils import LinearSchedule
 from torch.utils.tensorboard import SummaryWriter
 
-from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.quadrotor_v0 import (
     DT,
 )
@@ -155,8 +154,6 @@ def train_vectorized(
     resumed: _Training | None = checkpoint.load()
     run = resumed if resumed is not None else _start_training(specs, config)
     trainer, rows, rollout_rows = run.trainer, run.eval_rows, run.rollout_rows
-    env = trainer.env
-    assert isinstance(env, QuadrotorVectorEnv)
     statistics = trainer.recorder.statistics
     assert statistics is not None
     logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
@@ -353,7 +350,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     # agent's sub-envs; its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
     envs = SB3VecEnv(
-        vector_env(learner.n_envs, config.env, learner.gamma),
+        vector_env(learner.n_envs, config.env, learner.gamma),  # type: ignore[arg-type]
         sub_env_seeds(spec.seed, learner.n_envs, learner.env_seeding),
     )
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
