@@ -8,7 +8,9 @@ both give one):
      for the monitor (goal >= 50 at small windows);
   2. the window ratio: ``sr.Monitor`` with [0:1000] / with [0:10], for always, historically and
      since (goal <= 1.5);
-  3. one update of a batch of 256 envs / 256 single updates (goal <= 1/100).
+  3. one update of a batch of 256 envs / 256 single updates (goal <= 1/100), against the
+     compiled single update (what one env runs) and against the general one (the per-node path
+     the batch runs, which one env ran before the compiled update).
 Each time is the best of several rounds, rounds interleaving the tools so both see the same
 machine load.
 """
@@ -58,8 +60,11 @@ def rtamt_run(spec_text: str, trace: list[dict[str, float]]) -> Callable[[], lis
     return run
 
 
-def ours_run(spec_text: str, trace: list[dict[str, float]]) -> Callable[[], list[float]]:
+def ours_run(
+    spec_text: str, trace: list[dict[str, float]], compiled: bool = True
+) -> Callable[[], list[float]]:
     monitor = sr.Monitor(spec_text)
+    monitor._COMPILE = compiled  # False: the general path, for the batch's second ratio
 
     def run() -> list[float]:
         monitor.reset()
@@ -126,10 +131,12 @@ def batch_ratio(length: int, rounds: int, envs: int = 256) -> None:
                 monitor.update(sample)
 
         single = ours_run(spec, samples(length))
-        t_batch, t_single = best_per_update([run_batch, single], length, rounds)
+        general = ours_run(spec, samples(length), compiled=False)
+        t_batch, t_single, t_general = best_per_update([run_batch, single, general], length, rounds)
         print(
-            f"   {spec:56s} batch {t_batch * 1e6:7.1f} us  single {t_single * 1e6:6.2f} us  "
-            f"ratio 1/{envs * t_single / t_batch:5.0f}"
+            f"   {spec:56s} batch {t_batch * 1e6:6.1f} us  single {t_single * 1e6:5.2f} us "
+            f"ratio 1/{envs * t_single / t_batch:3.0f}  general {t_general * 1e6:5.2f} us "
+            f"ratio 1/{envs * t_general / t_batch:3.0f}"
         )
 
 
@@ -138,7 +145,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer updates (CI)")
     args = parser.parse_args()
     logging.getLogger().setLevel(logging.ERROR)  # rtamt logs a warning per undeclared variable
-    length, rounds = (300, 2) if args.quick else (1200, 5)
+    # best of 7: the tools share the machine with whatever else runs; the ratios are what count
+    length, rounds = (300, 2) if args.quick else (1200, 7)
     against_rtamt(length, rounds)
     window_ratio(4 * length, rounds)
     batch_ratio(length, rounds)

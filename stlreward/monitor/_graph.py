@@ -90,8 +90,15 @@ class _Constant(_Node):
 
 
 class _Predicate(_Node):
-    def __init__(self, margin: Callable[[Any], Any], predicate: Any, strict: bool) -> None:
+    def __init__(
+        self,
+        margin: Callable[[Any], Any],
+        predicate: Any,
+        strict: bool,
+        source: Predicate | None = None,
+    ) -> None:
         self.margin, self.predicate, self.strict = margin, predicate, strict
+        self.source = source  # the compiled update writes the margin inline from it
 
     def step(self, r: Registers, n: Any) -> Any:
         if self.predicate is None:
@@ -152,7 +159,10 @@ class _Previous(_Node):
         value = r[self.arg]
         if self.lag:
             value, self.last = self.last, value
-        return self.kernel.where(n - self.delay >= 2, value, self.fill)
+        kernel = self.kernel
+        if not kernel.scalar and kernel.least >= self.delay + 2:  # no env at its first step
+            return value
+        return kernel.where(n - self.delay >= 2, value, self.fill)
 
     def reset(self, mask: Any) -> None:
         if mask is None:
@@ -221,7 +231,7 @@ class _PastWindow(_Node):
             self.line.append(value)
             value = self.line[0]
         first = 1 + self.arg_delay + self.lag  # the update that brings the item of step 0
-        if kernel.scalar or type(n) is int or n.min() < first:
+        if kernel.scalar or type(n) is int or kernel.least < first:
             item = kernel.lift_valid(spec, value, n >= first)
         else:  # every env past its first steps: no slot to blank
             item = spec.lift(value)
@@ -351,7 +361,8 @@ class _SinceMaps(_Node):
         phi_line.append(r[self.a])
         psi_line.append(r[self.b])
         t = n - 1 - self.delay
-        earliest = t if type(t) is int else int(t.min())  # the least advanced env's step
+        # the least advanced env's step
+        earliest = t if type(t) is int else kernel.least - 1 - self.delay
         item: Any = (phi_line[0], psi_line[0])  # both at step t - lo
         if earliest < self.lo:
             if kernel.scalar:
@@ -452,6 +463,8 @@ class Graph:
     ) -> None:
         self.nodes, self.root, self.delay = nodes, root, delay
         self.signals, self.vectors = signals, vectors
+        self.kernel: Any = None  # set by build()
+        self.blank = [None] * len(nodes)  # the registers of one update, before it
         # Nodes that read only the sample run first, so that an error there (a division by
         # zero) leaves every window as it was.
         self.pure: list[tuple[int, _Node]] = []
@@ -635,7 +648,7 @@ class _Builder:
             value = margin(())
             constant = kernel.full(value)
             return self.add(_Constant(constant if plain else algebra.predicate(constant, strict)))
-        return self.add(_Predicate(margin, predicate, strict))
+        return self.add(_Predicate(margin, predicate, strict, node))
 
     def expression(self, expr: Expr) -> Callable[[Any], Any]:
         """A function of the input tuple giving ``expr``'s value at the current step."""
@@ -760,4 +773,6 @@ def build(
     Raises:
         SemanticsError: an operator of the formula has no streaming form in this semantics.
     """
-    return _Builder(kernel, dt, tuple(signals), vectors).build(formula)
+    graph = _Builder(kernel, dt, tuple(signals), vectors).build(formula)
+    graph.kernel = kernel
+    return graph

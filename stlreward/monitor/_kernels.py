@@ -99,6 +99,10 @@ class Kernel:
         self.algebra = algebra
         self.size = size
         self.scalar = size is None
+        # The fewest updates since a reset over the envs, set by the monitor before each
+        # update's windows step: where every env is past its first steps, they skip the per-env
+        # checks of those steps. 0 (nothing known) until then.
+        self.least = 0
         if self.scalar and type(algebra) is not _CLASSICAL_TYPE:
             raise AssertionError("floats are the form of classical robustness only")
         alg = algebra

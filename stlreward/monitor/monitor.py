@@ -25,6 +25,7 @@ from stlreward.errors import (
     UsageError,
 )
 from stlreward.logic import Formula
+from stlreward.monitor._compiled import Compiled, compilable
 from stlreward.monitor._graph import Graph, NotFinite, build
 from stlreward.monitor._kernels import _CLASSICAL_TYPE, Kernel
 from stlreward.semantics import Algebra, compile_formula
@@ -77,6 +78,10 @@ class Monitor:
         [nan, nan, 0.2, 0.2]
     """
 
+    # One env under classical robustness runs a generated update (monitor/_compiled.py); the
+    # tests turn this off on an instance to compare it with the general path.
+    _COMPILE = True
+
     def __init__(
         self,
         spec: Formula | str,
@@ -105,8 +110,10 @@ class Monitor:
         self._vectors = plan.vectors
         self._num_envs = num_envs
         self._graph: Graph | None = None
+        self._compiled: Compiled | None = None
         self._size: int | None = None
         self._n: Any = 0
+        self._least = 0  # the fewest updates since a reset over the envs (a Python int)
         self._started = False
         self._one_array = False
         # Built once now so that an operator without a streaming form is refused at once.
@@ -123,6 +130,8 @@ class Monitor:
     @property
     def steps(self) -> int | NDArray[np.int64]:
         """Updates since the last reset: an int for one env, an array of N for a batch."""
+        if self._compiled is not None:
+            return self._compiled.steps
         return self._n if isinstance(self._n, int) else self._n.copy()
 
     def update(self, sample: Mapping[str, ArrayLike]) -> Any:
@@ -147,30 +156,37 @@ class Monitor:
         """
         if not self._started:
             self._start(self._infer(sample))
+        if self._compiled is not None:  # a caller holding the method from before it compiled
+            return self._compiled.update(sample)
         graph = self._graph
         assert graph is not None
         if self._size is None:
-            inputs = self._read_one(sample)
+            inputs = self._read_one(sample, self._n)
         else:
             inputs = self._read_batch(sample)
         n = self._n + 1
-        registers: list[Any] = [inputs]
-        registers.extend([None] * len(graph.nodes))
+        registers: list[Any] = [inputs, *graph.blank]
         try:
             for index, node in graph.pure:
                 registers[index] = node.step(registers, n)
         except NotFinite as error:
-            raise SignalValueError(self._not_finite(error)) from None
+            raise SignalValueError(self._not_finite(error, self._n)) from None
         except SignalShapeError as error:
             raise SignalShapeError(f"{error} (at step {self._step_text()})") from None
+        least = self._least + 1
+        # The nodes skip their per-env checks of early steps once every env is past them.
+        graph.kernel.least = least
         for index, node in graph.stateful:
             registers[index] = node.step(registers, n)
         self._n = n
+        self._least = least
         value = registers[graph.root]
         if self._size is None:
             if n <= self.delay:
                 return math.nan
             return float(value[0]) if self._one_array else float(value)
+        if least > self.delay:  # every env's step exists: a copy (the windows keep value)
+            return np.array(value, dtype=np.float64)
         return np.where(n > self.delay, np.real(value), math.nan)
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -187,14 +203,18 @@ class Monitor:
                 raise UsageError(
                     "a monitor of one env resets as a whole: call reset() (a mask is for a batch)"
                 )
-            if self._started:
+            if self._compiled is not None:
+                self._compiled.reset()
+            elif self._started:
                 self._graph.reset(None)  # type: ignore[union-attr]
             self._n = 0
+            self._least = 0
             return
         assert self._graph is not None
         if mask is None:
             self._graph.reset(None)
             self._n = np.zeros(self._size, dtype=np.int64)
+            self._least = 0
             return
         boolean = np.asarray(mask)
         if boolean.dtype != np.bool_ or boolean.shape != (self._size,):
@@ -207,6 +227,7 @@ class Monitor:
         elif boolean.any():
             self._graph.reset(boolean)
         self._n = np.where(boolean, 0, self._n)
+        self._least = int(self._n.min())
 
     def __repr__(self) -> str:
         envs = "" if self._size is None else f", num_envs={self._size}"
@@ -214,6 +235,17 @@ class Monitor:
 
     # -- checkpoints ----------------------------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
+        if self._compiled is not None:  # the generated function is rebuilt on load
+            return {
+                "formula": self.formula,
+                "algebra": self.algebra,
+                "dt": self.dt,
+                "num_envs": self._num_envs,
+                "size": None,
+                "started": True,
+                "n": self._compiled.steps,
+                "compiled": self._compiled.state(),
+            }
         return {
             "formula": self.formula,
             "algebra": self.algebra,
@@ -231,8 +263,12 @@ class Monitor:
         if state["started"]:
             self._start(state["size"])
             assert self._graph is not None
-            self._graph.restore(state["nodes"])
+            if self._compiled is not None:
+                self._compiled.restore(state["compiled"])
+            else:
+                self._graph.restore(state["nodes"])
         self._n = state["n"]
+        self._least = self._n if isinstance(self._n, int) else int(np.min(self._n, initial=0))
 
     def __copy__(self) -> Monitor:
         # A shallow copy would share the windows; a copy of a monitor is a checkpoint.
@@ -254,8 +290,14 @@ class Monitor:
             self._graph = self._make_graph(size)
             self._size = size
             self._one_array = False
+            if size is None and self._COMPILE and compilable(self._graph):
+                self._compiled = Compiled(self._graph, self._read_one, _number, self._failure)
+                # the instance's update is the generated function itself: no method call, no
+                # attribute lookup between the caller and the formula's code
+                self.update = self._compiled.update  # type: ignore[method-assign, assignment]
         self._started = True
         self._n = 0 if size is None else np.zeros(size, dtype=np.int64)
+        self._least = 0
 
     def _infer(self, sample: Mapping[str, ArrayLike]) -> int | None:
         if self._num_envs is not None:
@@ -277,8 +319,7 @@ class Monitor:
     def _step_text(self) -> str:
         return str(self._n) if isinstance(self._n, int) else f"{self._n.tolist()} of the envs"
 
-    def _read_one(self, sample: Mapping[str, ArrayLike]) -> tuple[Any, ...]:
-        step = self._n
+    def _read_one(self, sample: Mapping[str, ArrayLike], step: int) -> tuple[Any, ...]:
         values: list[Any] = []
         for name in self.signals:
             value = _get(sample, name, step)
@@ -322,6 +363,11 @@ class Monitor:
                     f"signal {name!r}: a sample of {size} envs needs shape {expected}; received "
                     f"shape {array.shape} (at step {self._step_text()})"
                 )
+            # One reduction: a sum is finite where every value is (a NaN or an infinity stays
+            # in it); where it is not, the exact check below (a sum can overflow).
+            if math.isfinite(np.add.reduce(array, axis=None)):
+                values.append(array)
+                continue
             finite = np.isfinite(array)
             if not finite.all():
                 where = tuple(int(i) for i in np.argwhere(~finite)[0])
@@ -333,14 +379,17 @@ class Monitor:
             values.append(array)
         return tuple(values)
 
-    def _not_finite(self, error: NotFinite) -> str:
+    def _failure(self, error: NotFinite, step: int) -> SignalValueError:
+        return SignalValueError(self._not_finite(error, step))
+
+    def _not_finite(self, error: NotFinite, step: Any) -> str:
         values = np.asarray(error.values)
         where = ""
         if self._size is not None:
             env = int(np.argwhere(~np.isfinite(values))[0][0])
             where = f" in env {env} at step {int(self._n[env])}"
         else:
-            where = f" at step {self._n}"
+            where = f" at step {step}"
         return (
             f"'{error.node}' is not a finite number{where} (division by zero, overflow, or a "
             "value outside the function's domain)"
@@ -360,6 +409,13 @@ def _get(sample: Mapping[str, ArrayLike], name: str, step: Any) -> Any:
         raise SignalValueError(
             f"a sample maps signal names to values, received {type(sample).__name__}"
         ) from None
+
+
+def _number(value: Any, name: str, step: int) -> float:
+    """One env's sample of a scalar signal as a float (NumPy's float64 at once), or the error."""
+    if type(value) is np.float64:
+        return float(value)
+    return _as_number(name, value, step)
 
 
 def _as_array(name: str, value: Any, step: Any) -> NDArray[np.float64]:
