@@ -364,7 +364,8 @@ class Monitor:
                     f"shape {array.shape} (at step {self._step_text()})"
                 )
             # One reduction: a sum is finite where every value is (a NaN or an infinity stays
-            # in it); where it is not, the exact check below (a sum can overflow).
+            # in it); where it is not, the exact check below (a sum can overflow, and NumPy then
+            # warns once; np.errstate around every update would cost more than the check).
             if math.isfinite(np.add.reduce(array, axis=None)):
                 values.append(array)
                 continue

@@ -146,6 +146,7 @@ def test_vector_signals_and_other_semantics_keep_the_general_path() -> None:
     assert filtering._compiled is None
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_a_batch_whose_sum_overflows_is_still_finite() -> None:
     # the batch checks a sample with one sum; where the sum overflows, the exact check decides
     monitor = sr.Monitor("historically[0:2](x > 0)", num_envs=3)
