@@ -23,7 +23,7 @@ def test_missing_sb3_raises_dependency_not_installed_naming_the_extra():
     assert "pip install 'stlreward[rl]'" in result.stdout
 
 
-def test_the_integration_exports_the_buffers_and_double_dqn():
+def test_the_integration_exports_the_buffers_double_dqn_and_the_vec_env():
     import stlreward.integrations.sb3 as sb3
 
     assert set(sb3.__all__) == {
@@ -34,4 +34,5 @@ def test_the_integration_exports_the_buffers_and_double_dqn():
         "STLRolloutBuffer",
         "STLRolloutCallback",
         "STLLoggerCallback",
+        "SB3VecEnv",
     }
