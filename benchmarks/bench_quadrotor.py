@@ -1,4 +1,4 @@
-"""Throughput of the quadrotor simulator: env steps per second at N = 1, 16 and 256.
+"""Throughput of the quadrotor simulator: env steps per second at N = 1, 16, 256 and 1280.
 
 Run as a plain script from the repository root::
 
@@ -10,7 +10,9 @@ region) for about ``--seconds``; construction and reset are not timed. One env s
 quadrotor advanced by 5 ms, so a vector step of N quadrotors counts N. The peer is the same
 work without batching: N = 256 single :class:`~stlreward.envs.QuadrotorEnv` stepped one after
 another in a Python loop, in the same process. The NumPy code is single-threaded; BLAS threads
-are pinned to 1 all the same so that the numbers are for one core.
+are pinned to 1 all the same so that the numbers are for one core. Last, the study's training
+env at the batch it trains (1280 sub-envs: the learning design's wrappers over the same
+vector env) against the bare vector env: the wrappers' cost, as a ratio.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -79,6 +82,27 @@ def bench_loop(num_envs: int, seconds: float) -> float:
     return timed_steps_per_second(step, num_envs, seconds)
 
 
+STUDY_BATCH = 1280
+"""Sub-envs of one quadrotor batch as the study trains it: 10 seeds x 128."""
+
+
+def bench_design_stack(num_envs: int, seconds: float) -> tuple[float, float]:
+    """Env steps per second of the bare vector env and of the study's training env (the
+    learning design's wrappers over it), both under the same hover-centred actions."""
+    from stlreward.studies.quadrotor import learning_design
+    from stlreward.studies.quadrotor.evaluation import vector_env
+
+    design = learning_design()
+    rng = np.random.default_rng(0)
+    bank = rng.uniform(-1, 1, size=(ACTION_BANK, num_envs, 4)).astype(np.float32)
+
+    def rate(envs: Any) -> float:
+        envs.reset(seed=0)
+        return timed_steps_per_second(lambda k: envs.step(bank[k % ACTION_BANK]), num_envs, seconds)
+
+    return rate(QuadrotorVectorEnv(num_envs)), rate(vector_env(num_envs, design.env, 0.995))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=1.0, help="timed seconds per case")
@@ -95,6 +119,10 @@ def main() -> None:
     loop = bench_loop(256, args.seconds)
     print(f"{'256 x QuadrotorEnv in a Python loop':<44} {loop:>14,.0f}")
     print(f"speed-up of QuadrotorVectorEnv N=256 over the loop: {results[256] / loop:.1f}x")
+    bare, design = bench_design_stack(STUDY_BATCH, args.seconds)
+    print(f"{f'QuadrotorVectorEnv N={STUDY_BATCH}':<44} {bare:>14,.0f}")
+    print(f"{f'the learning design, wrapped, N={STUDY_BATCH}':<44} {design:>14,.0f}")
+    print(f"cost of the design's wrappers: {bare / design:.2f}x the bare env's step")
 
 
 if __name__ == "__main__":

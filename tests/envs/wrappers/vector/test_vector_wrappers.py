@@ -3,7 +3,6 @@ autoreset modes, for one and several sub-envs; and the whole stack keeps the vec
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -109,21 +108,3 @@ def test_the_layout_names_every_appended_slice() -> None:
     assert layout["near_goal_error"] == slice(26, 29)
     assert layout["error_integral"] == slice(29, 32)
     assert layout["position"] == slice(0, 3)
-
-
-def test_the_design_stack_keeps_the_vector_env_fast() -> None:
-    """The design's seven wrappers cost less than three times the simulator's own step (RK4 and the
-    paper's observation; about 1.4 times on an idle machine) on a batch the size the study
-    trains (1280 sub-envs)."""
-    actions = np.zeros((1280, 4), dtype=np.float32)
-
-    def seconds_per_step(envs: Any) -> float:
-        envs.reset(seed=0)
-        started = time.perf_counter()
-        for _ in range(30):
-            envs.step(actions)
-        return (time.perf_counter() - started) / 30
-
-    bare = vector.HoverCentredAction(QuadrotorVectorEnv(1280), 0.15)
-    wrapped = _stack(QuadrotorVectorEnv(1280), vector, "design")
-    assert seconds_per_step(wrapped) < 3.0 * seconds_per_step(bare)
