@@ -12,11 +12,13 @@ the evaluation episodes of the folder's resolved config (``config.json``) again:
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
+from numpy.typing import NDArray
 
 from research._study import (
     GOAL,
@@ -31,7 +33,8 @@ from research._study import (
     rollout,
 )
 from stlreward.envs import QuadrotorVectorEnv
-from stlreward.envs._dynamics import quaternion_to_euler
+from stlreward.envs._dynamics import POSITION as STATE_POSITION
+from stlreward.envs._dynamics import QUATERNION, ROTOR_SPEED, quaternion_to_euler
 from stlreward.experiments.config import load_config
 from stlreward.learners.ppo import PPOAgent
 
@@ -222,21 +225,49 @@ class YawHeld:
         return (actions + np.outer(wanted - own, TURN)).astype(np.float32), state
 
 
+class _Scene(QuadrotorVectorEnv):
+    """One quadrotor per entry of :data:`YAWS`, each reset at its goal, at rest with zero rates
+    and its rotors at hover, turned about z by its yaw: the scene :func:`yaw_torque` asks about.
+
+    The wrappers around it compute their values from the state its reset reports, so the
+    policy reads the scene exactly as it would read that state in flight.
+    """
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed, options=options)
+        batch = self._batch
+        batch.state[:, :] = 0.0
+        batch.state[STATE_POSITION.stop - 1, :] = 1.0  # z: 1 m up
+        batch.goal[:, :] = batch.state[STATE_POSITION]
+        batch.state[QUATERNION.start, :] = np.cos(YAWS / 2)  # w
+        batch.state[QUATERNION.stop - 1, :] = np.sin(YAWS / 2)  # z: a turn about z alone
+        batch.state[ROTOR_SPEED, :] = batch.params.hover_rotor_speed
+        batch.euler = quaternion_to_euler(batch.state[QUATERNION])
+        return batch.observations(), self._info()
+
+
 def yaw_torque(agent: PPOAgent, config: QuadrotorConfig) -> np.ndarray:
     """The policy's yaw torque command at each of :data:`YAWS`, at its goal, at rest with zero
     rates: negative for a positive yaw if it holds its yaw, about the same at every yaw if not.
+
+    The observation is the one the policy trained on: the scene under the wrappers of the
+    config's ``[env]`` section (:meth:`EnvConfig.wrap`, as
+    :func:`~stlreward.studies.quadrotor.evaluation.vector_env` builds it), just after a reset,
+    so an error integral starts at 0.
     """
-    envs = QuadrotorVectorEnv(len(YAWS), task=config.env.task(config.learner.gamma))
-    envs.reset(seed=0)
-    batch = envs._batch  # the scene is set by hand: at the goal, at rest, at each yaw
-    batch.state[:, :] = 0.0
-    batch.state[2, :] = 1.0
-    batch.goal[:, :] = batch.state[0:3]
-    batch.state[6, :], batch.state[9, :] = np.cos(YAWS / 2), np.sin(YAWS / 2)  # about z
-    batch.state[13:17, :] = batch.params.hover_rotor_speed
-    batch.euler = quaternion_to_euler(batch.state[6:10])
-    batch.error_integral[:] = 0.0
-    actions, _ = agent.predict(batch.observations(), deterministic=True)
+    scene = _Scene(
+        len(YAWS),
+        terminate_on_collision=config.env.terminate_on_collision,
+        autoreset_mode=AutoresetMode.SAME_STEP,
+    )
+    envs = config.env.wrap(scene, config.learner.gamma)
+    obs, _ = envs.reset(seed=0)
+    actions, _ = agent.predict(obs, deterministic=True)
     return np.asarray(actions @ TURN)
 
 

@@ -2,7 +2,15 @@ import numpy as np
 import pytest
 
 from research import flights
-from research._study import GOAL, GOAL_RADIUS, LAST_SECOND, POSITION, VELOCITY, YAW
+from research._study import (
+    GOAL,
+    GOAL_RADIUS,
+    LAST_SECOND,
+    POSITION,
+    VELOCITY,
+    YAW,
+    learning_design,
+)
 
 
 def resting(offsets: list[tuple[float, float, float]], steps: int = 2 * LAST_SECOND) -> np.ndarray:
@@ -55,3 +63,32 @@ def test_approach_speeds_by_distance_band() -> None:
         "closing_20_50cm": pytest.approx(0.4),
     }
     assert np.isnan(flights.approach_speeds(states[:, :10])["closing_10_20cm"])
+
+
+class YawHolder:
+    """A policy that commands a yaw torque of minus its observed yaw, and keeps what it saw."""
+
+    def __init__(self) -> None:
+        self.seen: list[np.ndarray] = []
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        self.seen.append(obs)
+        return np.outer(-obs[:, YAW], flights.TURN) / 4.0, None
+
+
+def test_the_yaw_probe_reads_the_policy_at_its_goal_at_rest_under_the_studys_wrappers() -> None:
+    config = learning_design()
+    agent = YawHolder()
+    torque = flights.yaw_torque(agent, config)  # type: ignore[arg-type]
+    assert torque == pytest.approx(-flights.YAWS, abs=1e-6)
+    (obs,) = agent.seen
+    layout = config.env.observation_layout()
+    assert obs.shape == (len(flights.YAWS), layout["error_integral"].stop)
+    assert obs[:, layout["euler"]] == pytest.approx(
+        np.stack([0 * flights.YAWS, 0 * flights.YAWS, flights.YAWS], axis=1), abs=1e-6
+    )
+    assert (obs[:, layout["position"]] == obs[:, layout["goal"]]).all()
+    for still in ("velocity", "body_rate", "goal_relative", "rotor_speed", "heading_velocity"):
+        assert obs[:, layout[still]] == pytest.approx(0.0, abs=1e-6), still
+    for near in ("near_goal_error", "error_integral"):
+        assert (obs[:, layout[near]] == 0.0).all(), near
