@@ -127,20 +127,11 @@ class BatchedMLP(torch.nn.Module):
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
         """``(S, B, in)`` to ``(S, B, out)``: every agent's network on its own batch."""
-        return self.head(self.hidden(inputs))
-
-    def hidden(self, inputs: torch.Tensor) -> torch.Tensor:
-        """The last hidden layer's activations, ``(S, B, sizes[-2])`` (the inputs if there is
-        no hidden layer)."""
         x = inputs
         for weight, bias in self._layers[:-1]:
             x = self._activate(_affine(x, weight, bias))
-        return x
-
-    def head(self, latent: torch.Tensor) -> torch.Tensor:
-        """The output layer on :meth:`hidden`'s activations."""
         weight, bias = self._layers[-1]
-        return _affine(latent, weight, bias)
+        return _affine(x, weight, bias)
 
     def forward_numpy(self, inputs: ArrayLike) -> NDArray[np.float32]:
         """:meth:`forward` without gradient, computed in NumPy on views of the parameters.

@@ -7,23 +7,15 @@ agent runs SB3's algorithm with SB3's defaults (``MlpPolicy`` on a ``Box`` actio
 * **Policy**: separate tanh MLPs for the Gaussian mean (``pi_arch``) and the value
   (``vf_arch``), orthogonal initialisation with gains √2 (hidden layers), 0.01 (mean) and 1
   (value), a state-independent ``log_std`` initialised to ``log_std_init``; Adam with
-  ``eps = 1e-5`` (what SB3 sets for ``ActorCriticPolicy``). With ``use_sde``, SB3's
-  generalised state-dependent exploration instead (gSDE, Raffin et al. 2021; below). With
-  ``policy_ignores``, the mean network reads only the other observation features while the
-  value network reads them all (an asymmetric actor-critic; not in SB3).
+  ``eps = 1e-5`` (what SB3 sets for ``ActorCriticPolicy``). With ``policy_ignores``, the mean
+  network reads only the other observation features while the value network reads them all (an
+  asymmetric actor-critic; not in SB3).
 * **Rollouts**: ``n_steps`` steps of each agent's ``n_envs`` sub-environments; the unclipped
   Gaussian sample is stored and its clip to the action bounds is what the environment gets.
   Rewards are the shaper's, from one :class:`~stlreward.shaping.PartialSignalRecorder` over
   all ``S · n_envs`` sub-environments, flushed at each rollout's end exactly as
   :class:`~stlreward.integrations.sb3.STLRolloutBuffer` does; a truncated (not terminated)
   step's reward gets ``γ · V(terminal observation)`` on top, as SB3 adds it.
-* **gSDE** (``use_sde``): the action noise is ``z · E``, ``z`` the policy's last hidden layer
-  (no gradient through it) and ``E`` an exploration matrix per sub-environment drawn from
-  ``N(0, exp(log_std)²)`` (``log_std`` of shape ``(last hidden, action)``) at each rollout's
-  start and every ``sde_sample_freq`` steps; so the noise is a smooth function of the state,
-  held over many steps, where the diagonal Gaussian's is white. Its log-probability is the
-  Gaussian's with variance ``z² · exp(log_std)² + 1e-6`` per action (SB3's
-  ``StateDependentNoiseDistribution`` with ``full_std``, no ``expln``, no learnt features).
 * **GAE(λ)** with SB3's handling of episode starts (:func:`compute_gae`).
 * **Update**: ``n_epochs`` passes over the rollout in minibatches of ``batch_size`` drawn from
   a per-agent permutation; advantages normalised per minibatch; clipped ratio; value loss
@@ -149,19 +141,13 @@ class PPOSettings:
     target_kl: float | None = None
     """stop an agent's update once its approximate KL exceeds 1.5 × this (None: never)"""
     log_std_init: float = 0.0
-    """initial log standard deviation of the Gaussian policy (with ``use_sde``, of each
-    exploration weight: an action's noise sums one per hidden unit)"""
-    use_sde: bool = False
-    """SB3's ``use_sde``: generalised state-dependent exploration (see the module's docs)"""
-    sde_sample_freq: int = 0
-    """with ``use_sde``, draw new exploration matrices every this many steps (0: only at the
-    start of each rollout; SB3's option, where -1 means the same)"""
+    """initial log standard deviation of the Gaussian policy"""
     pi_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the policy's tanh MLP"""
     vf_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the value's tanh MLP"""
     policy_ignores: tuple[int, ...] = ()
-    """observation features (indices) the policy's mean network never sees, nor gSDE's noise;
+    """observation features (indices) the policy's mean network never sees;
     the value network sees every feature (an asymmetric actor-critic, as in Pinto et al.
     2018, when set). E.g. coordinates a task's dynamics do not depend on, so that the policy
     cannot make its actions depend on them"""
@@ -211,7 +197,7 @@ class PPOSettings:
                 f"PPOSettings: ent_coef and vf_coef must be >= 0, received {self.ent_coef} and "
                 f"{self.vf_coef}"
             )
-        flags = ("normalize_advantage", "normalize_observations", "use_sde")
+        flags = ("normalize_advantage", "normalize_observations")
         not_flags = {name: getattr(self, name) for name in flags}
         not_flags = {name: v for name, v in not_flags.items() if not isinstance(v, bool)}
         if not_flags:
@@ -239,9 +225,6 @@ class PPOSettings:
                 f"PPOSettings: learning_rate_end must be >= 0 or None, received "
                 f"{self.learning_rate_end}"
             )
-        freq = self.sde_sample_freq
-        if isinstance(freq, bool) or not isinstance(freq, int) or freq < 0:
-            raise LearnerError(f"PPOSettings: sde_sample_freq must be >= 0, received {freq}")
         ignores = self.policy_ignores
         if not _distinct_indices(ignores):
             raise LearnerError(
@@ -292,8 +275,6 @@ class BatchEnv(Protocol):
 # The agents' networks and optimizer
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
-_SDE_EPSILON = 1e-6
-"""Added to gSDE's variance (SB3's ``StateDependentNoiseDistribution.epsilon``)."""
 
 
 class BatchedActorCritic(torch.nn.Module):
@@ -308,8 +289,7 @@ class BatchedActorCritic(torch.nn.Module):
     Attributes:
         pi: the mean networks, ``(S, B, obs_dim)`` to ``(S, B, action_dim)``.
         vf: the value networks, ``(S, B, obs_dim)`` to ``(S, B, 1)``.
-        log_std: shape ``(S, 1, action_dim)``; with ``settings.use_sde``,
-            ``(S, last hidden width, action_dim)``.
+        log_std: shape ``(S, 1, action_dim)``.
     """
 
     def __init__(
@@ -338,10 +318,8 @@ class BatchedActorCritic(torch.nn.Module):
             torch.tanh,
             gains=[root2] * len(settings.vf_arch) + [1.0],
         )
-        self.state_dependent = settings.use_sde
-        rows = self.pi.sizes[-2] if settings.use_sde else 1
         self.log_std = torch.nn.Parameter(
-            torch.full((len(seeds), rows, action_dim), float(settings.log_std_init))
+            torch.full((len(seeds), 1, action_dim), float(settings.log_std_init))
         )
 
     def values(self, obs: torch.Tensor) -> torch.Tensor:
@@ -352,38 +330,27 @@ class BatchedActorCritic(torch.nn.Module):
     def evaluate(
         self, obs: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Values ``(S, B)``, log-probabilities of ``actions`` ``(S, B)``, entropies ``(S, 1)``
-        (``(S, B)`` with gSDE, whose variance depends on the state).
+        """Values ``(S, B)``, log-probabilities of ``actions`` ``(S, B)``, entropies ``(S, 1)``.
 
-        The formulas of ``torch.distributions.Normal`` that SB3's DiagGaussianDistribution
-        (and StateDependentNoiseDistribution) uses, summed over the action's components.
+        The formulas of ``torch.distributions.Normal`` that SB3's DiagGaussianDistribution uses,
+        summed over the action's components.
         """
-        mean, std, _ = self.distribution(obs)
-        spread = std if self.state_dependent else std[:, :1]
-        entropy = (0.5 + _LOG_SQRT_2PI + spread.log()).sum(-1)
+        mean, std = self.distribution(obs)
+        entropy = (0.5 + _LOG_SQRT_2PI + std[:, :1].log()).sum(-1)
         return self.values(obs), _log_prob(actions, mean, std), entropy
 
-    def distribution(
-        self, obs: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
-        """The policy's Gaussian at ``obs`` ``(S, B, obs_dim)``: mean and std ``(S, B, A)``, and
-        with gSDE the last hidden layer ``(S, B, hidden)`` the noise is a function of (without
-        gradient), else None."""
-        if not self.state_dependent:
-            mean = self.pi(self._policy_view(obs))
-            return mean, torch.ones_like(mean) * self.log_std.exp(), None
-        latent = self.pi.hidden(self._policy_view(obs))
-        features = latent.detach()
-        variance = torch.bmm(features**2, self.log_std.exp() ** 2)
-        return self.pi.head(latent), torch.sqrt(variance + _SDE_EPSILON), features
+    def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The policy's Gaussian at ``obs`` ``(S, B, obs_dim)``: mean and std ``(S, B, A)``."""
+        mean = self.pi(self._policy_view(obs))
+        return mean, torch.ones_like(mean) * self.log_std.exp()
 
     def sample(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
         """Actions at ``obs``: the mean, or a draw from torch's global generator of each step's
-        Gaussian (with gSDE, its state-dependent variance, without holding the noise)."""
+        Gaussian."""
         if deterministic:
             actions: torch.Tensor = self.pi(self._policy_view(obs))
             return actions
-        mean, std, _ = self.distribution(obs)
+        mean, std = self.distribution(obs)
         return mean + torch.randn_like(mean) * std
 
     def _policy_view(self, obs: torch.Tensor) -> torch.Tensor:
@@ -568,7 +535,7 @@ class PPOAgent:
         """The agent :meth:`save` wrote to ``path``.
 
         Raises:
-            LearnerError: the file is not such an agent.
+            LearnerError: the file is not such an agent, or is one trained with gSDE.
         """
         try:
             data = torch.load(path, weights_only=True)
@@ -580,6 +547,13 @@ class PPOAgent:
             values = dict(data["settings"])
             values.setdefault("policy_ignores", ())  # agents saved before the options
             values.setdefault("fixed_scales", ())
+            # gSDE's settings, which agents saved by earlier versions hold: off, they changed
+            # nothing; on, the saved log_std has a shape this policy cannot take.
+            if values.pop("use_sde", False):
+                raise LearnerError(
+                    f"{path} holds a PPOAgent trained with gSDE (use_sde), which was removed"
+                )
+            values.pop("sde_sample_freq", None)
             for name in ("pi_arch", "vf_arch", "policy_ignores"):
                 values[name] = tuple(values[name])
             values["fixed_scales"] = tuple(
@@ -919,21 +893,14 @@ class PPOTrainer:
         terminated_buf = np.empty((steps, total), dtype=bool)
         truncated_buf = np.empty((steps, total), dtype=bool)
         infos_buf: list[dict[str, Any]] = []
-        freq = settings.sde_sample_freq
-        exploration = None
 
         for step in range(steps):
             obs = self._normalized(torch.from_numpy(self._obs).view(agents, n, self.obs_dim))
             with torch.no_grad():
-                mean, std, features = self.policy.distribution(obs)
+                mean, std = self.policy.distribution(obs)
                 values = self.policy.values(obs)
-                if features is None:  # Normal.rsample: loc + ε · scale, ε the agent's own
-                    noise = self._normals(n, self.action_dim) * std
-                else:  # gSDE: the hidden layer times the sub-environment's matrix
-                    if step == 0 or (freq > 0 and step % freq == 0):
-                        exploration = self._exploration_matrices()
-                    assert exploration is not None
-                    noise = (features[:, :, None, :] @ exploration)[:, :, 0]
+                # Normal.rsample: loc + ε · scale, ε from the agent's own stream
+                noise = self._normals(n, self.action_dim) * std
             actions = mean + noise
             log_probs = _log_prob(actions, mean, std)
             clipped = np.clip(actions.numpy().reshape(total, -1), self.low, self.high)
@@ -1010,13 +977,6 @@ class PPOTrainer:
         count = math.prod(shape)
         drawn = self.noise.normal(count).astype(np.float32)
         return torch.from_numpy(drawn).view(self.agents, *shape)
-
-    def _exploration_matrices(self) -> torch.Tensor:
-        """gSDE's matrices, one per sub-environment: ``(S, n_envs, hidden, A)``, each weight
-        drawn from ``N(0, exp(log_std)²)``."""
-        std = self.policy.log_std.detach().exp()  # (S, hidden, A)
-        hidden = std.shape[1]
-        return self._normals(self.settings.n_envs, hidden, self.action_dim) * std[:, None]
 
     def _observe(self, obs: NDArray[np.float32]) -> None:
         """Add the observations the sub-environments returned, ``(S · n, obs_dim)``, to the

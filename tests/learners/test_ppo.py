@@ -67,8 +67,6 @@ def _sb3_model(settings: PPOSettings, seed: int) -> PPO:
         vf_coef=settings.vf_coef,
         max_grad_norm=settings.max_grad_norm,
         target_kl=settings.target_kl,
-        use_sde=settings.use_sde,
-        sde_sample_freq=settings.sde_sample_freq,
         policy_kwargs={
             "net_arch": {"pi": list(settings.pi_arch), "vf": list(settings.vf_arch)},
             "log_std_init": settings.log_std_init,
@@ -90,7 +88,7 @@ def _load_sb3(trainer: PPOTrainer, agent: int, policy: Any) -> None:
     trainer.policy.vf.load_linear_(
         agent, [*_linears(policy.mlp_extractor.value_net), policy.value_net]
     )
-    with torch.no_grad():  # (A,) in SB3, (1, A) here; gSDE's (hidden, A) in both
+    with torch.no_grad():  # (A,) in SB3, (1, A) here
         trainer.policy.log_std[agent] = policy.log_std.view_as(trainer.policy.log_std[agent])
 
 
@@ -138,7 +136,6 @@ SETTINGS = {
         pi_arch=(16,),
         vf_arch=(16, 16),
     ),
-    "gSDE": dataclasses.replace(PLAIN, log_std_init=-1.0, use_sde=True, sde_sample_freq=4),
     "target kl": PPOSettings(
         n_envs=2,
         n_steps=16,
@@ -180,10 +177,6 @@ def _sb3_first_update(
     def train() -> None:
         buffer = model.rollout_buffer
         captured.update({key: np.array(getattr(buffer, key)) for key in BUFFER})
-        if settings.use_sde:  # gSDE's noise tensors carry graphs, which deepcopy refuses
-            with torch.no_grad():
-                model.policy.reset_noise(settings.n_envs)
-            model.policy.action_dist.distribution = model.policy.action_dist._latent_sde = None
         captured["policy"] = copy.deepcopy(model.policy)
         monkeypatch.setattr(np.random, "permutation", recorded)
         PPO.train(model)
@@ -352,37 +345,7 @@ def test_bhnr_rewards_of_the_rollouts_equal_bhnr_rewards_of_each_slice() -> None
     assert trainer.rollouts[1].reward == pytest.approx(shaped[8:].mean(axis=(0, 2)), rel=1e-6)
 
 
-def test_gsde_holds_each_sub_envs_noise_matrix_between_draws() -> None:
-    """With one hidden unit pair and one action, the noise is z · e for a 2-vector e per
-    sub-environment: e fitted on two steps predicts the other steps since its draw (every 4
-    steps) and not those after; stored log-probabilities are the update's."""
-    settings = PPOSettings(
-        n_envs=2, n_steps=8, use_sde=True, sde_sample_freq=4, pi_arch=(2,), vf_arch=(4,)
-    )
-    trainer = PPOTrainer(_pendulums(4), [1, 2], EnvReward(), settings)
-    rollout = trainer.collect_rollout()
-    assert rollout is not None
-
-    def per_agent(x: torch.Tensor) -> torch.Tensor:  # (T, S, n, k) to (S, T * n, k)
-        return x.transpose(0, 1).reshape(2, 16, -1)
-
-    obs, actions = per_agent(rollout.obs), per_agent(rollout.actions)
-    with torch.no_grad():
-        mean, _, features = trainer.policy.distribution(obs)
-        _, log_probs, _ = trainer.policy.evaluate(obs, actions)
-    assert features is not None
-    torch.testing.assert_close(log_probs.reshape(2, 8, 2).transpose(0, 1), rollout.log_probs)
-    noise = (actions - mean).reshape(2, 8, 2)  # (S, T, n)
-    z = features.reshape(2, 8, 2, 2)
-    for agent in range(2):
-        for env in range(2):
-            zs, ns = z[agent, :, env].numpy(), noise[agent, :, env].numpy()
-            e = np.linalg.solve(zs[:2], ns[:2])
-            np.testing.assert_allclose(zs[:4] @ e, ns[:4], rtol=1e-4, atol=1e-5)
-            assert not np.allclose(zs[4:] @ e, ns[4:], rtol=1e-2, atol=1e-3)
-
-
-def _short_run(seeds: list[int], poison: int | None = None, use_sde: bool = False) -> PPOTrainer:
+def _short_run(seeds: list[int], poison: int | None = None) -> PPOTrainer:
     settings = PPOSettings(
         n_envs=2,
         n_steps=16,
@@ -391,8 +354,6 @@ def _short_run(seeds: list[int], poison: int | None = None, use_sde: bool = Fals
         pi_arch=(16,),
         vf_arch=(16,),
         learning_rate=1e-3,
-        use_sde=use_sde,
-        sde_sample_freq=5,
     )
     trainer = PPOTrainer(_pendulums(2 * len(seeds)), seeds, EnvReward(), settings)
     if poison is not None:
@@ -401,9 +362,8 @@ def _short_run(seeds: list[int], poison: int | None = None, use_sde: bool = Fals
     return trainer.learn(3 * 32)
 
 
-@pytest.mark.parametrize("use_sde", [False, True])
-def test_an_agents_run_does_not_depend_on_the_agents_beside_it(use_sde: bool) -> None:
-    alone, shared = _short_run([5], use_sde=use_sde), _short_run([3, 5, 9], use_sde=use_sde)
+def test_an_agents_run_does_not_depend_on_the_agents_beside_it() -> None:
+    alone, shared = _short_run([5]), _short_run([3, 5, 9])
     for mine, theirs in zip(alone.policy.parameters(), shared.policy.parameters(), strict=True):
         assert torch.equal(mine[0], theirs[1])
     assert [e[1:] for e in alone.episodes] == [e[1:] for e in shared.episodes if e.agent == 1]
@@ -545,8 +505,6 @@ def test_bad_settings_and_environments_are_refused() -> None:
         PPOSettings(target_kl=-1.0)
     with pytest.raises(LearnerError, match="gamma"):
         PPOSettings(gamma=1.5)
-    with pytest.raises(LearnerError, match="sde_sample_freq"):
-        PPOSettings(use_sde=True, sde_sample_freq=-1)
     for ignores in [(1, 1), (-1,), (True,)]:
         with pytest.raises(LearnerError, match="policy_ignores must be distinct"):
             PPOSettings(policy_ignores=ignores)
@@ -584,13 +542,8 @@ def test_bad_settings_and_environments_are_refused() -> None:
         trainer.act(np.zeros((2, 4, 3)))
 
 
-@pytest.mark.parametrize("use_sde", [False, True])
-def test_the_policy_never_sees_the_features_it_ignores_and_the_critic_does(
-    use_sde: bool,
-) -> None:
-    settings = PPOSettings(
-        n_envs=2, n_steps=8, batch_size=8, n_epochs=2, policy_ignores=(0,), use_sde=use_sde
-    )
+def test_the_policy_never_sees_the_features_it_ignores_and_the_critic_does() -> None:
+    settings = PPOSettings(n_envs=2, n_steps=8, batch_size=8, n_epochs=2, policy_ignores=(0,))
     trainer = PPOTrainer(_pendulums(4), [5, 6], EnvReward(), settings)
     trainer.update(trainer.collect_rollout())  # type: ignore[arg-type]
     obs = torch.as_tensor(np.random.default_rng(1).normal(size=(2, 9, 3)), dtype=torch.float32)
@@ -678,6 +631,24 @@ def test_an_agent_on_its_own_acts_as_in_the_batch_and_survives_save_and_load(
         agent.predict(np.zeros((2, 4)))
     with pytest.raises(LearnerError, match="agent 2 is not one of the 2"):
         trainer.agent(2)
+
+
+def test_an_agent_saved_with_gsdes_settings_loads_only_with_them_off(tmp_path: Path) -> None:
+    """Agents saved by versions with gSDE hold ``use_sde`` and ``sde_sample_freq``."""
+    settings = PPOSettings(n_envs=2, n_steps=8, batch_size=16, n_epochs=1)
+    agent = PPOTrainer(_pendulums(2), [5], EnvReward(), settings).agent(0)
+    agent.save(tmp_path / "policy.pt")
+    data = torch.load(tmp_path / "policy.pt", weights_only=True)
+    data["settings"].update(use_sde=False, sde_sample_freq=0)
+    torch.save(data, tmp_path / "off.pt")
+    loaded = PPOAgent.load(tmp_path / "off.pt")
+    assert loaded.settings == settings
+    obs = np.random.default_rng(0).normal(size=(7, 3)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], agent.predict(obs)[0])
+    data["settings"].update(use_sde=True, sde_sample_freq=4)
+    torch.save(data, tmp_path / "on.pt")
+    with pytest.raises(LearnerError, match="trained with gSDE"):
+        PPOAgent.load(tmp_path / "on.pt")
 
 
 def test_fixed_scale_features_are_divided_by_their_scale_and_the_others_standardised() -> None:
