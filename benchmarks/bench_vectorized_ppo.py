@@ -46,11 +46,11 @@ from stlreward.studies.quadrotor import (  # noqa: E402
     ENV_ID,
     SIGNALS,
     LearnerConfig,
-    ShapingConfig,
+    paper_shaping,
 )
 
 LEARNER = LearnerConfig()
-SHAPING = ShapingConfig()
+SHAPING = paper_shaping()
 SETTINGS = PPOSettings(
     **{
         name: getattr(LEARNER, name)

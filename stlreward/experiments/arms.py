@@ -1,7 +1,7 @@
 """The reward arms the case studies compare, and the runs of an experiment.
 
 An arm is a name for the reward a learner sees; every case study offers the same four, built from
-its shaping settings (any object with the fields of :class:`ShapingSettings`):
+its shaping section (:class:`Shaping`):
 
 * ``vanilla``: the environment's own reward (``EnvReward``);
 * ``bhnr``: BHNR rewards of the spec (``BHNR``);
@@ -19,7 +19,8 @@ decides every minimum.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Protocol
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 from stlreward.errors import STLError
 from stlreward.experiments.config import ConfigError, to_mapping
@@ -36,13 +37,12 @@ from stlreward.shaping import (
 )
 from stlreward.shaping.normalize import ReturnStdRewards, RewardNormalizer
 from stlreward.shaping.statistics import RewardStatistics
-from stlreward.shaping.termination import TerminalReward
 
 __all__ = [
     "ARMS",
     "KNOWN_ARMS",
     "RUN_AXES",
-    "ShapingSettings",
+    "Shaping",
     "check_runs",
     "make_normalizer",
     "make_shaper",
@@ -60,26 +60,34 @@ RUN_AXES = ("arms", "seeds", "first_seed", "workers")
 """Config fields that choose runs rather than set one: left out of each run's params."""
 
 
-class ShapingSettings(Protocol):
-    """The shaping section of a case study's config (read-only fields)."""
+@dataclass(frozen=True)
+class Shaping:
+    """The shaping section of every case study's config: the STL arms' rewards.
 
-    @property
-    def spec(self) -> str: ...
+    Each study gives its own defaults as an instance (its spec, semantics, τ_p, terminal
+    reward), its config's ``shaping`` field a ``default_factory`` returning it; a file that
+    sets some of these keeps the study's others
+    (:func:`~stlreward.experiments.config.from_mapping`).
+    """
 
-    @property
-    def semantics(self) -> str: ...
+    spec: str
+    """the STL spec whose robustness the arms reward"""
+    semantics: str
+    """the quantitative semantics the spec is monitored under (``stlreward.semantics``)"""
+    partial_length: int
+    """τ_p, steps per partial signal of bhnr"""
+    past_window: int
+    """w of the past_window baseline"""
+    terminal_reward: float | Literal["worst"]
+    """reward of a terminating step for bhnr and past_window: 'worst' (the semantics' ⊥) or a
+    number"""
+    scales: dict[str, float] = field(default_factory=dict)
+    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
+    is divided by its signals' scale (e.g. metres of a goal radius, the bound of an angle), so
+    conjuncts in different units weigh alike"""
 
-    @property
-    def past_window(self) -> int: ...
 
-    @property
-    def terminal_reward(self) -> TerminalReward: ...
-
-    @property
-    def scales(self) -> Mapping[str, float]: ...
-
-
-def make_shaper(arm: str, shaping: ShapingSettings, dt: float) -> Shaper:
+def make_shaper(arm: str, shaping: Shaping, dt: float) -> Shaper:
     """The shaper of ``arm`` for a spec sampled every ``dt``."""
     if arm == "vanilla":
         return EnvReward()
@@ -176,14 +184,14 @@ def check_runs(
 
 def _build_arms(config: Any, dt: float, signals: Mapping[str, Any] | None) -> None:
     shaping = config.shaping
-    scales = dict(getattr(shaping, "scales", {}) or {})
+    scales = dict(shaping.scales)
     for arm in dict.fromkeys(config.arms):
         if arm == "vanilla":
             continue
         try:
             shaper = make_shaper(arm, shaping, dt)
             shaper.resolve_terminal_reward()
-            shaper.labeller(getattr(shaping, "partial_length", None), False)
+            shaper.labeller(shaping.partial_length, False)
             if signals is not None:
                 SignalMap(signals).require(shaper.signals)
         except ConfigError:

@@ -15,20 +15,29 @@ Example:
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
 import tomllib
 import types
 import typing
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
 from stlreward.errors import STLError
 
-__all__ = ["ConfigError", "EvaluationSchedule", "from_mapping", "load_config", "to_mapping"]
+__all__ = [
+    "ConfigError",
+    "EvaluationSchedule",
+    "embedded",
+    "from_mapping",
+    "load_config",
+    "settings",
+    "to_mapping",
+]
 
 T = TypeVar("T")
 
@@ -76,20 +85,84 @@ def load_config(cls: type[T], path: str | Path | None = None) -> T:
     return from_mapping(cls, data, where=str(path))
 
 
-def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -> T:
-    """Build ``cls`` (a dataclass, possibly nested) from a mapping, checking keys and types."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    data = _without_retired(cls, data, where)
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(fields))}"
-        )
+def embedded(default: Callable[[], Any], keys: Sequence[str]) -> Any:
+    """A section's field that holds another type's settings (a learner's own), read and
+    written as ``keys``, settings of the section itself: a file sets ``learner.gamma``, not
+    ``learner.ppo.gamma``, and the type's other fields stay at ``default()``'s values.
+    """
+    return field(default_factory=default, metadata={_EMBEDDED: tuple(keys)})
+
+
+_EMBEDDED = "stlreward.embedded_keys"
+
+
+def settings(cls: type[Any]) -> dict[str, Any]:
+    """The settings a section of type ``cls`` reads, by name, to their types: its fields, the
+    keys of an :func:`embedded` field in place of the field."""
     hints = typing.get_type_hints(cls)
-    values = {}
-    for name, value in data.items():
-        values[name] = _convert(hints[name], value, f"{where}: {name}")
+    out: dict[str, Any] = {}
+    for item in dataclasses.fields(cls):
+        keys = item.metadata.get(_EMBEDDED)
+        if keys is None:
+            out[item.name] = hints[item.name]
+        else:
+            inner = typing.get_type_hints(hints[item.name])
+            out.update({key: inner[key] for key in keys})
+    return out
+
+
+def from_mapping(
+    cls: type[T], data: Mapping[str, Any], where: str = "config", base: T | None = None
+) -> T:
+    """Build ``cls`` (a dataclass, possibly nested) from a mapping, checking keys and types.
+
+    What the mapping leaves out is ``base``'s (or, without one, the field's default); a
+    section whose default is an instance (a field's ``default_factory`` other than its type:
+    a case study's own shaping defaults) starts from that instance, so a file that sets one
+    of its settings keeps the study's others.
+    """
+    data = _without_retired(cls, data, where)
+    known = settings(cls)
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; known: {', '.join(sorted(known))}")
+    hints = typing.get_type_hints(cls)
+    values: dict[str, Any] = {}
+    for item in dataclasses.fields(cls):  # type: ignore[arg-type]
+        keys = item.metadata.get(_EMBEDDED)
+        if keys is not None:
+            part = {key: data[key] for key in keys if key in data}
+            if part:
+                start = _start(item, base, hints[item.name])
+                try:
+                    values[item.name] = from_mapping(hints[item.name], part, where, start)
+                except ConfigError:
+                    raise
+                except STLError as error:  # the embedded type's own checks
+                    raise ConfigError(f"{where}: {error}") from None
+        elif item.name in data:
+            value, hint = data[item.name], hints[item.name]
+            at = f"{where}: {item.name}"
+            if dataclasses.is_dataclass(hint):
+                if not isinstance(value, Mapping):
+                    raise ConfigError(f"{at} is a section (a table), received {value!r}")
+                values[item.name] = from_mapping(hint, value, at, _start(item, base, hint))  # type: ignore[arg-type]
+            else:
+                values[item.name] = _convert(hint, value, at)
+    if base is not None:
+        return dataclasses.replace(base, **values)  # type: ignore[type-var]
     return cls(**values)
+
+
+def _start(item: dataclasses.Field[Any], base: Any, hint: Any) -> Any:
+    """The value a field's section starts from: ``base``'s, or the field's default instance
+    (None: the section's type's own defaults)."""
+    if base is not None:
+        return getattr(base, item.name)
+    factory = item.default_factory
+    if factory is dataclasses.MISSING or factory is hint:
+        return None
+    return factory()
 
 
 def _without_retired(cls: type[Any], data: Mapping[str, Any], where: str) -> Mapping[str, Any]:
@@ -165,14 +238,24 @@ def _describe(hint: Any) -> str:
 
 
 def to_mapping(config: Any) -> dict[str, Any]:
-    """A config as plain JSON/TOML values (tuples become lists)."""
-    data: dict[str, Any] = dataclasses.asdict(config)
+    """A config as plain JSON/TOML values (tuples become lists), an :func:`embedded` field's
+    keys among its section's own settings."""
+    out: dict[str, Any] = {}
+    for item in dataclasses.fields(config):
+        value = getattr(config, item.name)
+        keys = item.metadata.get(_EMBEDDED)
+        if keys is not None:
+            out.update({key: _plain(getattr(value, key)) for key in keys})
+        else:
+            out[item.name] = _plain(value)
+    return out
 
-    def plain(value: Any) -> Any:
-        if isinstance(value, dict):
-            return {k: plain(v) for k, v in value.items()}
-        if isinstance(value, list | tuple):
-            return [plain(v) for v in value]
-        return value
 
-    return {k: plain(v) for k, v in data.items()}
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_mapping(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return copy.deepcopy(value)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import pytest
 
 from stlreward.experiments.config import ConfigError, from_mapping, load_config, to_mapping
+from stlreward.studies import cartpole, quadrotor
 from stlreward.studies.cartpole import CartPoleConfig
 
 
@@ -104,3 +106,15 @@ def test_every_example_config_loads_as_its_case_studys_config(path: Path) -> Non
     case = registry.get(path.relative_to(CONFIGS).parts[0].split("_")[0])
     config = load_config(case.config_class, path)
     assert config.seeds >= 1
+
+
+def test_a_partial_shaping_section_keeps_the_studys_other_shaping_defaults() -> None:
+    # both studies share one shaping type, each with its own defaults
+    assert type(cartpole.paper_shaping()) is type(quadrotor.paper_shaping())
+    cart = from_mapping(CartPoleConfig, {"shaping": {"partial_length": 5}})
+    assert cart.shaping == dataclasses.replace(cartpole.paper_shaping(), partial_length=5)
+    assert (cart.shaping.semantics, cart.shaping.terminal_reward) == ("filtering", "worst")
+    quad = from_mapping(quadrotor.QuadrotorConfig, {"shaping": {"past_window": 50}})
+    assert quad.shaping == dataclasses.replace(quadrotor.paper_shaping(), past_window=50)
+    assert (quad.shaping.spec, quad.shaping.terminal_reward) == (quadrotor.SPEC, -1210.0)
+    assert to_mapping(quad)["shaping"]["partial_length"] == 100

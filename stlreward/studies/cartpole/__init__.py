@@ -37,7 +37,7 @@ from stlreward.studies.cartpole.config import (
     CartPoleConfig,
     EvaluationConfig,
     LearnerConfig,
-    ShapingConfig,
+    paper_shaping,
 )
 from stlreward.studies.cartpole.evaluation import VanillaReward, evaluate, evaluate_agents, make_env
 from stlreward.studies.cartpole.report import METRICS, PANELS, write_cartpole_report
@@ -52,7 +52,7 @@ __all__ = [
     "CartPoleConfig",
     "EvaluationConfig",
     "LearnerConfig",
-    "ShapingConfig",
+    "paper_shaping",
     "VanillaReward",
     "evaluate",
     "evaluate_agents",

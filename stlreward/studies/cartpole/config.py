@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, fields
 from typing import Literal
 
 from stlreward.experiments import arms
+from stlreward.experiments.arms import Shaping
 from stlreward.experiments.config import ConfigError, EvaluationSchedule
 from stlreward.learners.batched import LearnerError
 from stlreward.learners.dqn import DQNSettings
@@ -65,24 +66,12 @@ class LearnerConfig:
         return DQNSettings(n_actions=2, **{name: getattr(self, name) for name in names})
 
 
-@dataclass(frozen=True)
-class ShapingConfig:
-    """The STL arms' rewards."""
-
-    spec: str = SPEC
-    """spec (5) of the paper"""
-    semantics: str = "filtering"
-    """the paper uses the filtering semantics (+, ×, 1, 0) for cart-pole"""
-    partial_length: int = 15
-    """τ_p, steps per partial signal (Table I)"""
-    past_window: int = 15
-    """w of the past_window baseline"""
-    terminal_reward: float | Literal["worst"] = "worst"
-    """reward of a terminating step: 'worst' (⊥, 0 under filtering) or a number"""
-    scales: dict[str, float] = field(default_factory=dict)
-    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
-    is divided by its signals' scale (e.g. ``{x = 0.5, theta = 0.0349}``: the bounds of spec
-    (5)), so conjuncts in different units weigh alike"""
+def paper_shaping() -> Shaping:
+    """The paper's shaping of cart-pole: spec (5) under the filtering semantics (+, ×, 1, 0),
+    τ_p = w = 15 steps (Table I), a terminating step worth ⊥ (0 under filtering)."""
+    return Shaping(
+        spec=SPEC, semantics="filtering", partial_length=15, past_window=15, terminal_reward="worst"
+    )
 
 
 @dataclass(frozen=True)
@@ -105,7 +94,7 @@ class CartPoleConfig:
     workers: int = 2
     """parallel runs (processes with one torch thread each)"""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
-    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    shaping: Shaping = field(default_factory=paper_shaping)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
     def __post_init__(self) -> None:

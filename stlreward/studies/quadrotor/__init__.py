@@ -43,8 +43,8 @@ from stlreward.studies.quadrotor.config import (
     EvaluationConfig,
     LearnerConfig,
     QuadrotorConfig,
-    ShapingConfig,
     learning_design,
+    paper_shaping,
 )
 from stlreward.studies.quadrotor.evaluation import (
     episode_metrics,
@@ -70,7 +70,7 @@ __all__ = [
     "QuadrotorConfig",
     "SIGNALS",
     "SPEC",
-    "ShapingConfig",
+    "paper_shaping",
     "episode_metrics",
     "evaluate",
     "learning_design",

@@ -13,6 +13,7 @@ from stlreward.envs.quadrotor_v0 import DT, QuadrotorVectorEnv, worst_step_rewar
 from stlreward.envs.wrappers import vector as wrappers
 from stlreward.errors import EnvError
 from stlreward.experiments import arms
+from stlreward.experiments.arms import Shaping
 from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
@@ -144,25 +145,18 @@ class LearnerConfig:
         )
 
 
-@dataclass(frozen=True)
-class ShapingConfig:
-    """The STL arms' rewards."""
-
-    spec: str = SPEC
-    """spec (7) of the paper"""
-    semantics: str = "classical"
-    """the paper monitors spec (7) with the classical quantitative semantics"""
-    partial_length: int = 100
-    """τ_p, steps per partial signal (Table II); dividing n_steps keeps every slice full"""
-    past_window: int = 100
-    """w of the past_window baseline"""
-    terminal_reward: float = -1210.0
-    """reward of a terminating step for bhnr and past_window (never used unless
-    env.terminate_on_collision): −60.5 / (1 − γ), the worst rate margin's discounted return"""
-    scales: dict[str, float] = field(default_factory=dict)
-    """signal name to a positive scale for the ``bhnr_scaled`` arm: each predicate of the spec
-    is divided by its signals' scale (e.g. ``{pos = 0.05, omega = 0.0873}``: metres of the
-    goal radius, rad/s of the 5°/s bound), so conjuncts in different units weigh alike"""
+def paper_shaping() -> Shaping:
+    """The paper's shaping of the quadrotor: spec (7) under the classical quantitative
+    semantics, τ_p = w = 100 steps (Table II; dividing n_steps keeps every slice full), and a
+    terminating step (only with env.terminate_on_collision) worth −60.5 / (1 − γ), the worst
+    rate margin's discounted return."""
+    return Shaping(
+        spec=SPEC,
+        semantics="classical",
+        partial_length=100,
+        past_window=100,
+        terminal_reward=-1210.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -292,7 +286,7 @@ class QuadrotorConfig:
     workers: int = 2
     """parallel runs (processes with one torch thread each)"""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
-    shaping: ShapingConfig = field(default_factory=ShapingConfig)
+    shaping: Shaping = field(default_factory=paper_shaping)
     env: EnvConfig = field(default_factory=EnvConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
