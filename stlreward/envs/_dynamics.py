@@ -37,11 +37,13 @@ M1 and M3 spin counter-clockwise seen from above (reaction torque -z), M2 and M4
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.envs._checks import positive_number
 from stlreward.errors import EnvError
 
 __all__ = [
@@ -110,14 +112,15 @@ class QuadrotorParams:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
-        if len(self.inertia) != 3:
-            raise EnvError(f"inertia must have 3 entries (Ixx, Iyy, Izz), got {self.inertia!r}")
-        object.__setattr__(self, "inertia", tuple(float(i) for i in self.inertia))
+        inertia = self.inertia
+        ordered = isinstance(inertia, Sequence) and not isinstance(inertia, str | bytes)
+        if not (ordered or isinstance(inertia, np.ndarray)) or len(inertia) != 3:
+            raise EnvError(f"inertia must have 3 entries (Ixx, Iyy, Izz), got {inertia!r}")
+        for i, value in enumerate(inertia):
+            positive_number(f"inertia[{i}]", value)
+        object.__setattr__(self, "inertia", tuple(float(i) for i in inertia))
         named = {
             "mass": self.mass,
-            "inertia[0]": self.inertia[0],
-            "inertia[1]": self.inertia[1],
-            "inertia[2]": self.inertia[2],
             "arm_length": self.arm_length,
             "thrust_coefficient": self.thrust_coefficient,
             "torque_to_thrust": self.torque_to_thrust,
@@ -127,8 +130,7 @@ class QuadrotorParams:
             "gravity": self.gravity,
         }
         for name, value in named.items():
-            if not (math.isfinite(value) and value > 0):
-                raise EnvError(f"{name} must be a positive finite number, got {value!r}")
+            positive_number(name, value)
         if self.hover_rotor_speed >= self.max_rotor_speed:
             raise EnvError(
                 f"max_rotor_speed={self.max_rotor_speed!r} cannot lift the mass: hovering needs "

@@ -22,6 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from stlreward.envs._checks import flag, point, positive_integer
 from stlreward.envs._dynamics import (
     BODY_RATE,
     CRAZYFLIE_2,
@@ -136,11 +137,22 @@ def _euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, 
     )
 
 
-def _box(values: Sequence[float], name: str) -> NDArray[np.float64]:
-    array = np.asarray(values, dtype=np.float64)
-    if array.shape != (3,) or not np.all(np.isfinite(array)):
-        raise EnvError(f"{name} must be 3 finite numbers (x, y, z), got {values!r}")
-    return array
+def _goal_box(
+    goal_low: Sequence[float], goal_high: Sequence[float]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    low, high = point("goal_low", goal_low), point("goal_high", goal_high)
+    if np.any(low > high):
+        raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+    return low, high
+
+
+def _airframe(params: Any) -> QuadrotorParams:
+    if not isinstance(params, QuadrotorParams):
+        raise EnvError(
+            f"params must be a QuadrotorParams (stlreward.envs.CRAZYFLIE_2, for one), got "
+            f"{params!r}"
+        )
+    return params
 
 
 def _single_spaces(
@@ -365,7 +377,9 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         render_mode: only ``None`` is supported.
 
     Raises:
-        EnvError: for a render mode other than ``None`` or a malformed goal box.
+        EnvError: for a render mode other than ``None``, a ``terminate_on_collision`` that is
+            not a bool, a goal box that is not two corners of 3 finite numbers each with
+            ``goal_low <= goal_high``, or ``params`` that are not a ``QuadrotorParams``.
 
     Example:
         >>> import gymnasium
@@ -396,12 +410,12 @@ class QuadrotorEnv(gym.Env[NDArray[Any], NDArray[Any]]):
             raise EnvError(
                 f"QuadrotorEnv does not render; render_mode must be None, got {render_mode!r}"
             )
-        low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
-        if np.any(low > high):
-            raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+        terminate = flag("terminate_on_collision", terminate_on_collision)
+        low, high = _goal_box(goal_low, goal_high)
+        params = _airframe(params)
         self.render_mode = render_mode
         self.observation_space, self.action_space = _single_spaces(low, high, params)
-        self._batch = _QuadrotorBatch(1, params, terminate_on_collision, low, high)
+        self._batch = _QuadrotorBatch(1, params, terminate, low, high)
         self.observation_layout = dict(OBSERVATION_LAYOUT)  # a dict pickles; a mappingproxy not
 
     @property
@@ -512,8 +526,9 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         render_mode: only ``None`` is supported.
 
     Raises:
-        EnvError: for a non-positive ``num_envs`` or ``max_episode_steps``, an unsupported
-            autoreset or render mode, or a malformed goal box.
+        EnvError: for a ``num_envs`` or ``max_episode_steps`` that is not a positive
+            integer, an unsupported autoreset or render mode, or a bad
+            ``terminate_on_collision``, goal box or ``params`` (as :class:`QuadrotorEnv`).
 
     Example:
         >>> import gymnasium
@@ -546,16 +561,9 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise EnvError(f"num_envs must be a positive integer, got {num_envs!r}")
-        if (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int)
-            or max_episode_steps < 1
-        ):
-            raise EnvError(
-                f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
-            )
+        num_envs = positive_integer("num_envs", num_envs)
+        max_episode_steps = positive_integer("max_episode_steps", max_episode_steps)
+        terminate = flag("terminate_on_collision", terminate_on_collision)
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError as e:
@@ -568,9 +576,8 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
             raise EnvError(
                 f"QuadrotorVectorEnv does not render; render_mode must be None, got {render_mode!r}"
             )
-        low, high = _box(goal_low, "goal_low"), _box(goal_high, "goal_high")
-        if np.any(low > high):
-            raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+        low, high = _goal_box(goal_low, goal_high)
+        params = _airframe(params)
 
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
@@ -581,7 +588,7 @@ class QuadrotorVectorEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
-        self._batch = _QuadrotorBatch(num_envs, params, terminate_on_collision, low, high)
+        self._batch = _QuadrotorBatch(num_envs, params, terminate, low, high)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._seeds: list[int | None] = [None] * num_envs
         self._elapsed = np.zeros(num_envs, dtype=np.int64)

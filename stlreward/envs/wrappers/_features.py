@@ -15,6 +15,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.envs._checks import positive_number
 from stlreward.envs._dynamics import (
     POSITION,
     ROTOR_SPEED,
@@ -23,7 +24,7 @@ from stlreward.envs._dynamics import (
     QuadrotorParams,
     row_norm,
 )
-from stlreward.envs.quadrotor_v0 import DT
+from stlreward.envs.quadrotor_v0 import DT, QuadrotorEnv, QuadrotorVectorEnv
 from stlreward.errors import EnvError
 
 Frame = Literal["world", "heading"]
@@ -73,28 +74,31 @@ def observation_layout(env: Any) -> Mapping[str, slice]:
     return layout
 
 
-def check_frame(frame: str) -> Frame:
+def quadrotor_under(env: Any, wrapper: str) -> QuadrotorEnv | QuadrotorVectorEnv:
+    """The quadrotor env at the bottom of ``env``'s wrappers.
+
+    Raises:
+        EnvError: ``env`` wraps no :class:`~stlreward.envs.QuadrotorEnv` or
+            :class:`~stlreward.envs.QuadrotorVectorEnv`, naming ``wrapper``.
+    """
+    inner = getattr(env, "unwrapped", None)
+    if not isinstance(inner, QuadrotorEnv | QuadrotorVectorEnv):
+        raise EnvError(
+            f"{wrapper} needs a QuadrotorEnv or QuadrotorVectorEnv underneath (it reads the "
+            f"quadrotor's state), got {env!r}"
+        )
+    return inner
+
+
+def check_frame(frame: Any, wrapper: str) -> Frame:
     """``frame`` if it is ``"world"`` or ``"heading"``.
 
     Raises:
-        EnvError: otherwise.
+        EnvError: otherwise, naming ``wrapper``.
     """
-    if frame not in ("world", "heading"):
-        raise EnvError(f"frame must be 'world' or 'heading', got {frame!r}")
+    if not isinstance(frame, str) or frame not in ("world", "heading"):
+        raise EnvError(f"{wrapper}: frame must be 'world' or 'heading', got {frame!r}")
     return frame  # type: ignore[return-value]
-
-
-def check_radius(name: str, value: float) -> float:
-    """``value`` as a float if it is a positive finite number.
-
-    Raises:
-        EnvError: otherwise, naming ``name``.
-    """
-    if isinstance(value, bool) or not (
-        isinstance(value, int | float) and math.isfinite(value) and value > 0
-    ):
-        raise EnvError(f"{name} must be a positive finite number, got {value!r}")
-    return float(value)
 
 
 def to_heading(vectors: FloatArray, heading: FloatArray) -> FloatArray:
@@ -120,6 +124,8 @@ class Feature:
     """
 
     name: str
+    wrapper: str
+    """the wrappers' name (single and vector alike), for the errors of the arguments"""
     low: NDArray[np.float32]
     high: NDArray[np.float32]
 
@@ -144,10 +150,10 @@ def _bounds(low: float, high: float, size: int) -> tuple[NDArray[np.float32], ..
 class GoalRelative(Feature):
     """``g − x`` [m] in ``frame``."""
 
-    name = "goal_relative"
+    name, wrapper = "goal_relative", "GoalRelativeObservation"
 
     def __init__(self, frame: str) -> None:
-        self.frame = check_frame(frame)
+        self.frame = check_frame(frame, self.wrapper)
         self.low, self.high = _bounds(-_BIG, _BIG, 3)
 
     def values(self, now: Rows) -> FloatArray:
@@ -157,7 +163,7 @@ class GoalRelative(Feature):
 class RotorSpeed(Feature):
     """The four rotor speeds as ``Ω / Ω_hover − 1``."""
 
-    name = "rotor_speed"
+    name, wrapper = "rotor_speed", "RotorSpeedObservation"
 
     def __init__(self, params: QuadrotorParams) -> None:
         self.hover = params.hover_rotor_speed
@@ -171,7 +177,7 @@ class RotorSpeed(Feature):
 class HeadingVelocity(Feature):
     """The velocity [m/s] in the heading frame."""
 
-    name = "heading_velocity"
+    name, wrapper = "heading_velocity", "HeadingVelocityObservation"
 
     def __init__(self) -> None:
         self.low, self.high = _bounds(-_BIG, _BIG, 3)
@@ -183,11 +189,11 @@ class HeadingVelocity(Feature):
 class NearGoalError(Feature):
     """``(g − x) / radius`` in ``frame``, each axis clipped to [-1, 1]."""
 
-    name = "near_goal_error"
+    name, wrapper = "near_goal_error", "NearGoalErrorObservation"
 
     def __init__(self, radius: float, frame: str) -> None:
-        self.radius = check_radius("radius", radius)
-        self.frame = check_frame(frame)
+        self.radius = positive_number(f"{self.wrapper}: radius", radius)
+        self.frame = check_frame(frame, self.wrapper)
         self.low, self.high = _bounds(-1.0, 1.0, 3)
 
     def values(self, now: Rows) -> FloatArray:
@@ -200,11 +206,11 @@ class ErrorIntegral(Feature):
     """The integral of ``g − x`` over the episode's steps within ``radius`` of the goal [m s],
     each world axis clipped to ± ``radius`` · 1 s, shown in ``frame``."""
 
-    name = "error_integral"
+    name, wrapper = "error_integral", "ErrorIntegralObservation"
 
     def __init__(self, radius: float, frame: str) -> None:
-        self.radius = check_radius("radius", radius)
-        self.frame = check_frame(frame)
+        self.radius = positive_number(f"{self.wrapper}: radius", radius)
+        self.frame = check_frame(frame, self.wrapper)
         # turned into the heading frame, a horizontal pair clipped to ±r has length up to r √2
         bound = self.radius * (math.sqrt(2.0) if self.frame == "heading" else 1.0)
         self.low, self.high = _bounds(-bound, bound, 3)

@@ -10,42 +10,43 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from stlreward.envs.wrappers._features import outside_region, rows
+from stlreward.envs._checks import finite_number, is_number
+from stlreward.envs.wrappers._features import outside_region, quadrotor_under, rows
 from stlreward.errors import EnvError
 
 __all__ = ["TerminalReward", "TerminateOutsideRegion"]
 
 
-def region_bounds(max_distance: float | None, max_speed: float | None) -> tuple[float, float]:
+def region_bounds(max_distance: Any, max_speed: Any) -> tuple[float, float]:
     """The bounds as floats, ``inf`` for None.
 
     Raises:
-        EnvError: for a bound that is not a positive finite number, or neither bound given.
+        EnvError: for a bound that is not None or a positive finite number, or neither bound
+            given.
     """
+    if max_distance is None and max_speed is None:
+        raise EnvError("TerminateOutsideRegion needs max_distance, max_speed or both")
     bounds = []
     for name, bound in (("max_distance", max_distance), ("max_speed", max_speed)):
         if bound is None:
             bounds.append(math.inf)
-        elif isinstance(bound, bool) or not (
-            isinstance(bound, int | float) and math.isfinite(bound) and bound > 0
-        ):
-            raise EnvError(f"{name} must be a positive finite number or None, got {bound!r}")
-        else:
+        elif is_number(bound) and math.isfinite(bound) and bound > 0:
             bounds.append(float(bound))
-    if max_distance is None and max_speed is None:
-        raise EnvError("TerminateOutsideRegion needs max_distance, max_speed or both")
+        else:
+            raise EnvError(
+                f"TerminateOutsideRegion: {name} must be a positive finite number or None, "
+                f"got {bound!r}"
+            )
     return bounds[0], bounds[1]
 
 
-def check_reward(reward: float) -> float:
-    """``reward`` as a float if it is finite.
+def check_reward(reward: Any) -> float:
+    """``reward`` as a float if it is a finite number.
 
     Raises:
         EnvError: otherwise.
     """
-    if isinstance(reward, bool) or not (isinstance(reward, int | float) and math.isfinite(reward)):
-        raise EnvError(f"reward must be a finite number, got {reward!r}")
-    return float(reward)
+    return finite_number("TerminalReward: reward", reward)
 
 
 class TerminateOutsideRegion(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]):
@@ -66,7 +67,8 @@ class TerminateOutsideRegion(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any
         max_speed: the bound on the speed [m/s]; None, none.
 
     Raises:
-        EnvError: for a bound that is not a positive finite number, or neither bound given.
+        EnvError: for a bound that is not a positive finite number, neither bound given, or
+            no quadrotor env underneath.
 
     Example:
         >>> import numpy as np
@@ -89,8 +91,9 @@ class TerminateOutsideRegion(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any
         max_distance: float | None = None,
         max_speed: float | None = None,
     ) -> None:
-        super().__init__(env)
         self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
+        quadrotor_under(env, "TerminateOutsideRegion")
+        super().__init__(env)
 
     def step(
         self, action: NDArray[Any]

@@ -3,13 +3,13 @@ each, with the same name, is in :mod:`stlreward.envs.wrappers.vector`."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from stlreward.envs._checks import is_number
 from stlreward.envs._dynamics import CRAZYFLIE_2, QuadrotorParams
 from stlreward.envs.quadrotor_v0 import QuadrotorEnv, _checked_action
 from stlreward.errors import EnvError
@@ -17,16 +17,14 @@ from stlreward.errors import EnvError
 __all__ = ["HoverCentredAction", "hover_centred_action"]
 
 
-def check_scale(scale: float) -> float:
-    """``scale`` as a float if it lies in (0, 1].
+def check_scale(scale: Any) -> float:
+    """``scale`` as a float if it is a number in (0, 1].
 
     Raises:
         EnvError: otherwise.
     """
-    if isinstance(scale, bool) or not (
-        isinstance(scale, int | float) and math.isfinite(scale) and 0 < scale <= 1
-    ):
-        raise EnvError(f"scale must be in (0, 1], got {scale!r}")
+    if not (is_number(scale) and 0 < scale <= 1):  # NaN fails the comparison
+        raise EnvError(f"HoverCentredAction: scale must be in (0, 1], got {scale!r}")
     return float(scale)
 
 

@@ -68,6 +68,9 @@ class RotorSpeedObservation(FeatureObservation):
     Args:
         env: a quadrotor env, or a wrapper of one.
 
+    Raises:
+        EnvError: for an env with no quadrotor env underneath.
+
     Example:
         >>> from stlreward.envs import QuadrotorEnv
         >>> env = RotorSpeedObservation(QuadrotorEnv())
@@ -80,7 +83,8 @@ class RotorSpeedObservation(FeatureObservation):
     """
 
     def __init__(self, env: gym.Env[NDArray[Any], NDArray[Any]]) -> None:
-        super().__init__(env, f.RotorSpeed(env.unwrapped.params))  # type: ignore[attr-defined]
+        quadrotor = f.quadrotor_under(env, f.RotorSpeed.wrapper)
+        super().__init__(env, f.RotorSpeed(quadrotor.params))
 
 
 class HeadingVelocityObservation(FeatureObservation):

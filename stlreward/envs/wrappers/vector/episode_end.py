@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from numpy.typing import NDArray
 
-from stlreward.envs.wrappers._features import outside_region, rows
+from stlreward.envs.wrappers._features import outside_region, quadrotor_under, rows
 from stlreward.envs.wrappers.episode_end import check_reward, region_bounds
 from stlreward.errors import EnvError
 
@@ -58,11 +58,12 @@ class TerminateOutsideRegion(VectorWrapper):
     def __init__(
         self, env: VectorEnv, max_distance: float | None = None, max_speed: float | None = None
     ) -> None:
+        self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
+        quadrotor_under(env, "TerminateOutsideRegion")
         super().__init__(env)
         mode = env.metadata.get("autoreset_mode")
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise EnvError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
-        self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
         self._same_step = mode == AutoresetMode.SAME_STEP
         self._ended = np.zeros(self.num_envs, dtype=np.bool_)  # by this wrapper, NEXT_STEP
         self._done = np.zeros(self.num_envs, dtype=np.bool_)  # last step's ends, NEXT_STEP

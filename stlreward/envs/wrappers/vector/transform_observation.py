@@ -49,7 +49,8 @@ class RotorSpeedObservation(VectorFeatureObservation):
     """
 
     def __init__(self, env: VectorEnv) -> None:
-        super().__init__(env, f.RotorSpeed(env.unwrapped.params))  # type: ignore[attr-defined]
+        quadrotor = f.quadrotor_under(env, f.RotorSpeed.wrapper)
+        super().__init__(env, f.RotorSpeed(quadrotor.params))
 
 
 class HeadingVelocityObservation(VectorFeatureObservation):
