@@ -41,7 +41,7 @@ from stlreward.envs import QuadrotorVectorEnv  # noqa: E402
 from stlreward.envs.quadrotor_v0 import DT  # noqa: E402
 from stlreward.experiments import arms  # noqa: E402
 from stlreward.integrations.sb3 import STLRolloutBuffer, STLRolloutCallback  # noqa: E402
-from stlreward.learners.ppo import PPOSettings, train_ppo_batch  # noqa: E402
+from stlreward.learners.ppo import train_ppo_batch  # noqa: E402
 from stlreward.studies.quadrotor import (  # noqa: E402
     ENV_ID,
     SIGNALS,
@@ -51,44 +51,27 @@ from stlreward.studies.quadrotor import (  # noqa: E402
 
 LEARNER = LearnerConfig()
 SHAPING = paper_shaping()
-SETTINGS = PPOSettings(
-    **{
-        name: getattr(LEARNER, name)
-        for name in (
-            "learning_rate",
-            "n_envs",
-            "n_steps",
-            "batch_size",
-            "n_epochs",
-            "gamma",
-            "gae_lambda",
-            "clip_range",
-            "ent_coef",
-            "vf_coef",
-            "max_grad_norm",
-        )
-    },
-    pi_arch=LEARNER.net_arch,
-    vf_arch=LEARNER.net_arch,
-)
+SETTINGS = LEARNER.ppo_settings()
 
 
 def sb3_seconds(seed: int, steps: int) -> float:
     """Seconds of ``learn(steps)`` of the SB3 path for one seed (construction not timed)."""
-    envs = make_vec_env(ENV_ID, n_envs=LEARNER.n_envs, seed=seed, env_kwargs={"render_mode": None})
+    envs = make_vec_env(
+        ENV_ID, n_envs=LEARNER.ppo.n_envs, seed=seed, env_kwargs={"render_mode": None}
+    )
     model = PPO(
         "MlpPolicy",
         envs,
-        gamma=LEARNER.gamma,
-        learning_rate=LEARNER.learning_rate,
-        vf_coef=LEARNER.vf_coef,
-        ent_coef=LEARNER.ent_coef,
-        max_grad_norm=LEARNER.max_grad_norm,
-        n_steps=LEARNER.n_steps,
-        batch_size=LEARNER.batch_size,
-        clip_range=LEARNER.clip_range,
-        n_epochs=LEARNER.n_epochs,
-        gae_lambda=LEARNER.gae_lambda,
+        gamma=LEARNER.ppo.gamma,
+        learning_rate=LEARNER.ppo.learning_rate,
+        vf_coef=LEARNER.ppo.vf_coef,
+        ent_coef=LEARNER.ppo.ent_coef,
+        max_grad_norm=LEARNER.ppo.max_grad_norm,
+        n_steps=LEARNER.ppo.n_steps,
+        batch_size=LEARNER.ppo.batch_size,
+        clip_range=LEARNER.ppo.clip_range,
+        n_epochs=LEARNER.ppo.n_epochs,
+        gae_lambda=LEARNER.ppo.gae_lambda,
         policy_kwargs={"net_arch": list(LEARNER.net_arch)},
         rollout_buffer_class=STLRolloutBuffer,
         rollout_buffer_kwargs={
@@ -133,7 +116,7 @@ def vectorised_seconds(agents: int, steps: int) -> float:
 
 def peak_rss_mib(path: str, agents: int) -> float:
     """Peak RSS of a fresh process training ``agents`` agents (or one SB3 PPO) two rollouts."""
-    steps = 2 * LEARNER.n_envs * LEARNER.n_steps
+    steps = 2 * LEARNER.ppo.n_envs * LEARNER.ppo.n_steps
     out = subprocess.run(
         [sys.executable, __file__, "--child", path, str(agents), str(steps)],
         check=True,
@@ -165,7 +148,7 @@ def main() -> None:
         child(args.child[0], int(args.child[1]), int(args.child[2]))
         return
     torch.set_num_threads(1)
-    rollout = LEARNER.n_envs * LEARNER.n_steps
+    rollout = LEARNER.ppo.n_envs * LEARNER.ppo.n_steps
     steps = 3 * rollout if args.quick else args.steps
     sb3_runs = 1 if args.quick else args.sb3_seeds
     print(

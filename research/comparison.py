@@ -118,7 +118,10 @@ def peak_rates(arm: Arm) -> dict[int, float]:
             continue
         config = load_config(QuadrotorConfig, path / "config.json")
         episodes = rollout(
-            PPOAgent.load(path / "policy.pt"), config.evaluation, config.env, config.learner.gamma
+            PPOAgent.load(path / "policy.pt"),
+            config.evaluation,
+            config.env,
+            config.learner.ppo.gamma,
         )
         rates = np.linalg.norm(episodes.states[:, 1:, OMEGA], axis=-1)
         out[seed] = float(np.nanmax(rates))

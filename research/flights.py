@@ -125,7 +125,7 @@ def config_of(root: Path) -> QuadrotorConfig:
 
 
 def _fly(model: Any, config: QuadrotorConfig) -> Any:
-    return rollout(model, config.evaluation, config.env, config.learner.gamma)
+    return rollout(model, config.evaluation, config.env, config.learner.ppo.gamma)
 
 
 def _row(values: dict[str, float]) -> str:
@@ -265,7 +265,7 @@ def yaw_torque(agent: PPOAgent, config: QuadrotorConfig) -> np.ndarray:
         terminate_on_collision=config.env.terminate_on_collision,
         autoreset_mode=AutoresetMode.SAME_STEP,
     )
-    envs = config.env.wrap(scene, config.learner.gamma)
+    envs = config.env.wrap(scene, config.learner.ppo.gamma)
     obs, _ = envs.reset(seed=0)
     actions, _ = agent.predict(obs, deterministic=True)
     return np.asarray(actions @ TURN)

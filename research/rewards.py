@@ -64,7 +64,7 @@ def filtering() -> dict[str, dict[str, float]]:
         "open-loop hover": Hover(),
     }
     return {
-        name: reward_shares(rollout(model, config.evaluation, config.env, config.learner.gamma))
+        name: reward_shares(rollout(model, config.evaluation, config.env, config.learner.ppo.gamma))
         for name, model in flown.items()
     }
 
@@ -109,7 +109,7 @@ def slices_lines(root: Path) -> list[str]:
     """:func:`binding` of every saved policy under ``root`` on the held-out episodes."""
     config, out = config_of(root), []
     for name, agent in policies(root):
-        episodes = rollout(agent, config.evaluation, config.env, config.learner.gamma)
+        episodes = rollout(agent, config.evaluation, config.env, config.learner.ppo.gamma)
         b = binding(episodes.states)
         out.append(
             f"{name}: per-step binding reach {b['step_share'][0]:.2f} / rate "

@@ -9,7 +9,7 @@ infinite floats.
 Example:
     >>> from stlreward.studies.cartpole import CartPoleConfig
     >>> config = from_mapping(CartPoleConfig, {"seeds": 3, "learner": {"gamma": 0.99}})
-    >>> config.seeds, config.learner.gamma, config.learner.buffer_size
+    >>> config.seeds, config.learner.dqn.gamma, config.learner.dqn.buffer_size
     (3, 0.99, 2000)
 """
 
@@ -89,6 +89,12 @@ def embedded(default: Callable[[], Any], keys: Sequence[str]) -> Any:
     """A section's field that holds another type's settings (a learner's own), read and
     written as ``keys``, settings of the section itself: a file sets ``learner.gamma``, not
     ``learner.ppo.gamma``, and the type's other fields stay at ``default()``'s values.
+
+    Example:
+        >>> from stlreward.studies.cartpole import CartPoleConfig
+        >>> config = from_mapping(CartPoleConfig, {"learner": {"gamma": 0.9}})
+        >>> config.learner.dqn.gamma, to_mapping(config)["learner"]["gamma"]
+        (0.9, 0.9)
     """
     return field(default_factory=default, metadata={_EMBEDDED: tuple(keys)})
 

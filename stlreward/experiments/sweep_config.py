@@ -56,7 +56,6 @@ import itertools
 import json
 import re
 import tomllib
-import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -64,7 +63,7 @@ from typing import Any, Literal
 from stlreward.experiments import registry
 from stlreward.experiments.arms import RUN_AXES
 from stlreward.experiments.backends import Backend, LocalBackend
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.config import ConfigError, from_mapping, settings, to_mapping
 from stlreward.experiments.records import ExperimentError, RunSpec
 from stlreward.experiments.registry import CaseStudy
 
@@ -359,17 +358,17 @@ def _check_key(config_class: type[Any], key: str, where: str) -> None:
     section: Any = config_class
     parts = key.split(".")
     for depth, part in enumerate(parts):
-        fields = {f.name: f for f in dataclasses.fields(section)}
+        known = settings(section)
         inside = ".".join(parts[:depth]) or "the config"
-        if part not in fields:
+        if part not in known:
             raise ConfigError(
                 f"{where}: grid {key}: {inside} has no setting {part!r}; known: "
-                f"{', '.join(sorted(fields))}"
+                f"{', '.join(sorted(known))}"
             )
-        section = typing.get_type_hints(section)[part]
+        section = known[part]
         last = depth == len(parts) - 1
         if last and dataclasses.is_dataclass(section):
-            first = dataclasses.fields(section)[0].name
+            first = next(iter(settings(known[part])))
             raise ConfigError(
                 f"{where}: grid {key} is a section; sweep one of its settings, e.g. {key}.{first}"
             )
@@ -506,7 +505,7 @@ def saved_sweep(root: Path) -> Sweep:
     except (ValueError, UnicodeDecodeError) as error:
         raise ExperimentError(f"{path} is not valid JSON ({error})") from None
     try:
-        grid = {item["setting"]: item["values"] for item in info.pop("grid")}
+        grid: Any = {item["setting"]: item["values"] for item in info.pop("grid")}
         # the resolved base holds every setting, the swept ones too
         base = _without(info.pop("base"), list(grid))
         grids = info.pop("grids", None)

@@ -41,7 +41,7 @@ def study_env(config: str) -> Any:
 
     design = learning_design()
     env = design.env if config == "design" else EnvConfig()
-    return vector_env(NUM_ENVS, env, design.learner.gamma)
+    return vector_env(NUM_ENVS, env, design.learner.ppo.gamma)
 
 
 def _noise() -> NDArray[np.float64]:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 
 import stlreward as sr
+from stlreward.experiments.config import from_mapping
 from stlreward.studies import cartpole
 from stlreward.studies.cartpole import CartPoleConfig, EvaluationConfig
 
@@ -62,14 +62,8 @@ def test_tiny_experiment_writes_runs_figure_and_report(tmp_path: Path, implement
         workers=1,
         evaluation=EvaluationConfig(episodes=3, every=150),
     )
-    config = dataclasses.replace(
-        config,
-        learner=dataclasses.replace(
-            config.learner,
-            learning_starts=50,
-            implementation=implementation,  # type: ignore[arg-type]
-        ),
-    )
+    learner = {"learning_starts": 50, "implementation": implementation}
+    config = from_mapping(CartPoleConfig, {"learner": learner}, base=config)
     report = cartpole.CASE_STUDY.run_experiment(config, tmp_path, quiet=True)
     text = report.read_text()
     assert "| vanilla | 1 |" in text and "| bhnr | 1 |" in text  # noqa: PT018
@@ -141,9 +135,7 @@ def test_arms_in_one_batch_train_exactly_as_in_batches_of_their_own(tmp_path: Pa
         steps=400,
         evaluation=EvaluationConfig(episodes=2, every=200),
     )
-    config = dataclasses.replace(
-        config, learner=dataclasses.replace(config.learner, learning_starts=50)
-    )
+    config = from_mapping(CartPoleConfig, {"learner": {"learning_starts": 50}}, base=config)
     specs = cartpole.CASE_STUDY.run_specs(config)
     mixed = [specs[i] for i in (2, 0, 3, 1)]  # arms interleaved: results keep this order
 

@@ -15,12 +15,16 @@ from stlreward.studies.cartpole import CartPoleConfig
 
 def test_defaults_are_the_papers_values() -> None:
     config = load_config(CartPoleConfig)
-    assert (config.learner.gamma, config.learner.learning_rate, config.learner.buffer_size) == (
+    assert (
+        config.learner.dqn.gamma,
+        config.learner.dqn.learning_rate,
+        config.learner.dqn.buffer_size,
+    ) == (
         0.95,
         1e-3,
         2000,
     )
-    assert config.learner.target_update == 15
+    assert config.learner.dqn.target_update == 15
     assert config.shaping.partial_length == 15
     assert config.shaping.semantics == "filtering"
 
@@ -33,9 +37,9 @@ def test_a_file_overrides_some_fields(tmp_path: Path) -> None:
     config = load_config(CartPoleConfig, path)
     assert config.seeds == 3
     assert config.arms == ("vanilla", "bhnr")
-    assert config.learner.gamma == 0.99
-    assert config.learner.net_arch == (32,)
-    assert config.learner.learning_rate == 1e-3  # untouched
+    assert config.learner.dqn.gamma == 0.99
+    assert config.learner.dqn.net_arch == (32,)
+    assert config.learner.dqn.learning_rate == 1e-3  # untouched
 
 
 def test_round_trip_through_plain_values() -> None:
@@ -52,7 +56,7 @@ def test_round_trip_through_plain_values() -> None:
         ("arms = ['vanilla', 'magic']\n", "unknown arm 'magic'"),
         (
             "[learner]\ntarget_update_unit = 'weeks'\n",
-            r"target_update_unit must be one of \('episodes', 'steps'\), received 'weeks'",
+            r"learner: target_update_unit must be one of \('steps', 'episodes'\), received 'weeks'",
         ),
         ("seeds = \n", "c.toml"),
     ],

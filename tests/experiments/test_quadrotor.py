@@ -132,10 +132,14 @@ def test_evaluation_with_crash_termination_masks_ended_episodes() -> None:
 
 def test_config_defaults_are_table_ii() -> None:
     learner = LearnerConfig()
-    assert (learner.gamma, learner.learning_rate) == (0.95, 1e-3)
-    assert (learner.vf_coef, learner.ent_coef, learner.max_grad_norm) == (0.5, 0.01, 0.5)
-    assert (learner.n_envs, learner.n_steps, learner.batch_size) == (4, 100, 32)
-    assert learner.clip_range == 0.2
+    assert (learner.ppo.gamma, learner.ppo.learning_rate) == (0.95, 1e-3)
+    assert (learner.ppo.vf_coef, learner.ppo.ent_coef, learner.ppo.max_grad_norm) == (
+        0.5,
+        0.01,
+        0.5,
+    )
+    assert (learner.ppo.n_envs, learner.ppo.n_steps, learner.ppo.batch_size) == (4, 100, 32)
+    assert learner.ppo.clip_range == 0.2
     config = QuadrotorConfig()
     assert config.shaping.partial_length == 100
     assert config.shaping.semantics == "classical"
@@ -143,7 +147,7 @@ def test_config_defaults_are_table_ii() -> None:
         "always(eventually[0:5](norm(pos - goal) <= 0.05) and norm(omega) <= 5 deg/s)"
     )
     assert config.env.terminate_on_collision is False
-    assert config.shaping.terminal_reward == pytest.approx(-60.5 / (1 - learner.gamma))
+    assert config.shaping.terminal_reward == pytest.approx(-60.5 / (1 - learner.ppo.gamma))
     assert config.evaluation.episodes >= 20
 
 
@@ -203,9 +207,12 @@ def test_the_design_config_file_is_the_learning_design(path: Path) -> None:
     """
     written = load_config(QuadrotorConfig, path)
     design = quadrotor.learning_design()
-    assert (written.learner.env_seeding, design.learner.env_seeding) == ("offset", "independent")
-    written = dataclasses.replace(
-        written, learner=dataclasses.replace(written.learner, env_seeding="independent")
+    assert (written.learner.ppo.env_seeding, design.learner.ppo.env_seeding) == (
+        "offset",
+        "independent",
+    )
+    written = from_mapping(
+        QuadrotorConfig, {"learner": {"env_seeding": "independent"}}, base=written
     )
     for section in ("env", "learner", "shaping"):
         assert getattr(written, section) == getattr(design, section)
@@ -220,7 +227,7 @@ def test_a_relative_policy_ignores_the_absolute_position_and_goal() -> None:
     # the ignored columns are the position and the goal, and only those ...
     assert ignored == (0, 1, 2, 12, 13, 14)
     # ... whose difference the policy still sees
-    env = quadrotor.vector_env(3, config.env, config.learner.gamma)
+    env = quadrotor.vector_env(3, config.env, config.learner.ppo.gamma)
     obs, _ = env.reset(seed=0)
     position, goal = obs[:, list(ignored[:3])], obs[:, list(ignored[3:])]
     np.testing.assert_allclose(obs[:, 16:19], goal - position, atol=1e-6)
@@ -237,7 +244,7 @@ def test_a_heading_policy_reads_its_velocity_in_the_heading_frame_only() -> None
     )
     ignored = config.learner.ppo_settings().policy_ignores
     assert sorted(ignored) == [0, 1, 2, 6, 7, 8, 12, 13, 14]
-    env = quadrotor.vector_env(3, config.env, config.learner.gamma)
+    env = quadrotor.vector_env(3, config.env, config.learner.ppo.gamma)
     obs, _ = env.reset(seed=0)
     assert obs.shape == (3, 26)
     # what it reads instead: the same speed and height change, turned by the yaw
@@ -260,7 +267,7 @@ def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_va
     assert config.learner.ppo_settings(fixed).fixed_scales == fixed
     assert config.ppo_settings().fixed_scales == fixed  # what training uses
     # those columns are the integral's (the env appends it last): 0 at a reset, far from goals
-    env = quadrotor.vector_env(2, config.env, config.learner.gamma)
+    env = quadrotor.vector_env(2, config.env, config.learner.ppo.gamma)
     obs, _ = env.reset(seed=0)
     assert obs.shape == (2, 26)
     np.testing.assert_array_equal(obs[:, 23:26], 0.0)
@@ -300,7 +307,7 @@ def test_tiny_experiment_writes_runs_figures_and_report(tmp_path: Path) -> None:
         workers=1,
         evaluation=EvaluationConfig(episodes=2, every=400, trajectories=2),
     )
-    config = dataclasses.replace(config, learner=dataclasses.replace(config.learner, n_epochs=2))
+    config = from_mapping(QuadrotorConfig, {"learner": {"n_epochs": 2}}, base=config)
     report = quadrotor.CASE_STUDY.run_experiment(config, tmp_path, quiet=True)
     text = report.read_text()
     assert "| vanilla | 1 |" in text and "| bhnr | 1 |" in text  # noqa: PT018
@@ -334,7 +341,7 @@ def test_tiny_experiment_writes_runs_figures_and_report(tmp_path: Path) -> None:
                 PPOAgent.load(run / "policy.pt"),
                 config.evaluation,
                 config.env,
-                config.learner.gamma,
+                config.learner.ppo.gamma,
             )
         )
         np.testing.assert_allclose(
@@ -352,7 +359,7 @@ def test_the_sb3_implementation_writes_the_same_run_files(tmp_path: Path) -> Non
     """The vectorised learner is the default; ``learner.implementation = "sb3"`` trains the
     same algorithm with Stable-Baselines3, run by run, into the same files."""
     assert LearnerConfig().implementation == "vectorized"
-    learner = dataclasses.replace(LearnerConfig(), n_epochs=1, implementation="sb3")
+    learner = from_mapping(LearnerConfig, {"n_epochs": 1, "implementation": "sb3"})
     config = QuadrotorConfig(
         arms=("bhnr",),
         seeds=1,
@@ -481,10 +488,10 @@ def test_cli_runs_the_quadrotor_case(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_learning_design_is_valid_and_keeps_table_ii_as_the_default() -> None:
     design = quadrotor.learning_design()
     assert design.env.terminate_on_collision and design.env.action_scale == 0.15  # noqa: PT018
-    assert design.shaping.terminal_reward == pytest.approx(-60.5 / (1 - design.learner.gamma))
-    terminal = _terminal_reward(quadrotor.vector_env(1, design.env, design.learner.gamma))
+    assert design.shaping.terminal_reward == pytest.approx(-60.5 / (1 - design.learner.ppo.gamma))
+    terminal = _terminal_reward(quadrotor.vector_env(1, design.env, design.learner.ppo.gamma))
     # ending an episode never pays: no step inside the region is as bad as the terminal reward
-    assert terminal == pytest.approx(worst_step_reward(2.5, 5.0) / (1 - design.learner.gamma))
+    assert terminal == pytest.approx(worst_step_reward(2.5, 5.0) / (1 - design.learner.ppo.gamma))
     assert terminal < -1.0
     # Table II: the paper's env itself, no termination
     assert isinstance(quadrotor.vector_env(1, QuadrotorConfig().env, 0.95), QuadrotorVectorEnv)
@@ -533,7 +540,7 @@ def test_a_short_run_on_the_learning_design_flies_longer_than_the_untrained_poli
         def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
             return np.zeros((len(obs), 4), dtype=np.float32), None
 
-    untrained = quadrotor.evaluate(Hover(), design.evaluation, design.env, design.learner.gamma)
+    untrained = quadrotor.evaluate(Hover(), design.evaluation, design.env, design.learner.ppo.gamma)
     quadrotor.CASE_STUDY.run_experiment(config, tmp_path, quiet=True)
     results = [
         json.loads((tmp_path / f"vanilla__seed{seed}" / "result.json").read_text())["result"]

@@ -43,5 +43,5 @@ def test_every_cell_of_the_sweep_is_one_committed_config_and_every_config_a_cell
 def test_the_comparison_draws_independent_env_streams_on_the_comparisons_seeds() -> None:
     sweep = load_sweep(SWEEP)
     for cell in sweep.cells:
-        assert cell.config.learner.env_seeding == "independent"
+        assert cell.config.learner.ppo.env_seeding == "independent"
         assert (cell.config.first_seed, cell.config.steps) == (70, 8_000_000)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Literal
 
 from stlreward.experiments import arms
 from stlreward.experiments.arms import Shaping
-from stlreward.experiments.config import ConfigError, EvaluationSchedule
-from stlreward.learners.batched import LearnerError
+from stlreward.experiments.config import ConfigError, EvaluationSchedule, embedded
 from stlreward.learners.dqn import DQNSettings
 
 ENV_ID = "CartPole-v1"
@@ -20,31 +19,39 @@ STL_WINDOW = 1000
 ARMS = arms.ARMS
 
 
+DQN_KEYS = (
+    *("gamma", "learning_rate", "buffer_size", "target_update", "target_update_unit", "loss"),
+    *("net_arch", "batch_size", "learning_starts", "train_freq", "exploration_fraction"),
+    "exploration_final_eps",
+)
+"""The DQN settings a config file sets, as ``learner.<name>``; the others stay SB3's."""
+
+
+def paper_dqn() -> DQNSettings:
+    """Double DQN of Table I (γ 0.95, learning rate 1e-3, a replay memory of 2000, the target
+    network synced every 15 episodes, squared-error loss, minibatch 64); the rest is SB3's
+    default: ``train_freq`` 4 (1 learned worse, docs/results/table1-reading.md), a (64, 64)
+    ReLU MLP."""
+    # Table I does not say what its 15 counts; every 15 episodes kept Q-values in range and
+    # learned best at 50k steps (table1-reading.md), and under SB3's Huber loss it diverges.
+    return DQNSettings(
+        n_actions=2,
+        gamma=0.95,
+        learning_rate=1e-3,
+        buffer_size=2000,
+        batch_size=64,
+        target_update=15,
+        target_update_unit="episodes",
+        loss="mse",
+    )
+
+
 @dataclass(frozen=True)
 class LearnerConfig:
-    """Double DQN: Table I of the paper, and the settings it leaves open."""
+    """The learner: the vectorised learner's own settings, and which implementation runs them."""
 
-    gamma: float = 0.95
-    """discount factor (Table I)"""
-    learning_rate: float = 1e-3
-    """Adam learning rate (Table I)"""
-    buffer_size: int = 2000
-    """uniform replay memory (Table I)"""
-    target_update: int = 15
-    """target network sync period (Table I), in units of ``target_update_unit``"""
-    target_update_unit: Literal["episodes", "steps"] = "episodes"
-    """Table I does not say; every 15 episodes kept Q-values in range and learned best at 50k
-    steps (docs/results/table1-reading.md)"""
-    loss: Literal["mse", "huber"] = "mse"
-    """'mse' or 'huber' (SB3's default, under which Table I's settings diverge)"""
-    net_arch: tuple[int, ...] = (64, 64)
-    """hidden layers of the ReLU MLP"""
-    batch_size: int = 64
-    learning_starts: int = 100
-    train_freq: int = 4
-    """env steps between gradient steps (SB3's default; 1 learned worse, table1-reading.md)"""
-    exploration_fraction: float = 0.1
-    exploration_final_eps: float = 0.05
+    dqn: DQNSettings = embedded(paper_dqn, DQN_KEYS)
+    """Double DQN (:data:`DQN_KEYS` are this section's settings)"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """'vectorized': all seeds of an arm in one process (stlreward.learners); 'sb3': one
     Stable-Baselines3 process per run; the same algorithm (results/vectorized-equivalence.md)"""
@@ -55,15 +62,6 @@ class LearnerConfig:
                 f"learner.implementation must be 'vectorized' or 'sb3', received "
                 f"{self.implementation!r}"
             )
-        try:  # the learner's own checks (gamma in [0, 1], a positive learning rate, ...)
-            self.dqn_settings()
-        except LearnerError as error:
-            raise ConfigError(f"learner: {error}") from None
-
-    def dqn_settings(self) -> DQNSettings:
-        """The vectorised learner's settings (every field but ``implementation``)."""
-        names = {f.name for f in fields(DQNSettings)} & {f.name for f in fields(self)}
-        return DQNSettings(n_actions=2, **{name: getattr(self, name) for name in names})
 
 
 def paper_shaping() -> Shaping:

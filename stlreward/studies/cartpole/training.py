@@ -77,7 +77,7 @@ def train_vectorized(
                 SIGNALS,
                 len(block),
                 partial_length=config.shaping.partial_length,
-                normalize=arms.make_normalizer(arm, len(block), config.learner.gamma),
+                normalize=arms.make_normalizer(arm, len(block), config.learner.dqn.gamma),
                 statistics=statistics,
             )
         )
@@ -87,7 +87,7 @@ def train_vectorized(
         SeededCartPoles(seeds),
         None,
         None,
-        config.learner.dqn_settings(),
+        config.learner.dqn,
         seeds,
         recorder=RecorderGroup(recorders),
     )
@@ -153,29 +153,29 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     evaluation's metrics."""
     config = _config(spec)
     learner, evaluation = config.learner, config.evaluation
-    by_episodes = learner.target_update_unit == "episodes"
+    by_episodes = learner.dqn.target_update_unit == "episodes"
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
     model = DoubleDQN(
         "MlpPolicy",
         make_env(spec.seed),
-        loss=learner.loss,
-        gamma=learner.gamma,
-        learning_rate=learner.learning_rate,
-        buffer_size=learner.buffer_size,
-        batch_size=learner.batch_size,
-        learning_starts=learner.learning_starts,
-        train_freq=learner.train_freq,
-        exploration_fraction=learner.exploration_fraction,
-        exploration_final_eps=learner.exploration_final_eps,
+        loss=learner.dqn.loss,
+        gamma=learner.dqn.gamma,
+        learning_rate=learner.dqn.learning_rate,
+        buffer_size=learner.dqn.buffer_size,
+        batch_size=learner.dqn.batch_size,
+        learning_starts=learner.dqn.learning_starts,
+        train_freq=learner.dqn.train_freq,
+        exploration_fraction=learner.dqn.exploration_fraction,
+        exploration_final_eps=learner.dqn.exploration_final_eps,
         # SB3 counts target updates in env steps; "never" when syncing by episodes instead.
-        target_update_interval=2**62 if by_episodes else learner.target_update,
-        policy_kwargs={"net_arch": list(learner.net_arch), "activation_fn": torch.nn.ReLU},
+        target_update_interval=2**62 if by_episodes else learner.dqn.target_update,
+        policy_kwargs={"net_arch": list(learner.dqn.net_arch), "activation_fn": torch.nn.ReLU},
         replay_buffer_class=STLReplayBuffer,
         replay_buffer_kwargs={
             "shaper": shaper,
             "signal_map": SIGNALS,
             "partial_length": config.shaping.partial_length,
-            "normalize": arms.make_normalizer(spec.arm, 1, learner.gamma),
+            "normalize": arms.make_normalizer(spec.arm, 1, learner.dqn.gamma),
         },
         tensorboard_log=str(context.dir / "tb"),
         seed=spec.seed,
@@ -192,7 +192,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
         spec_log,
     ]
     if by_episodes:
-        callbacks.append(EpisodeTargetSync(learner.target_update))
+        callbacks.append(EpisodeTargetSync(learner.dqn.target_update))
     model.learn(config.steps, callback=CallbackList(callbacks), tb_log_name="run")
     final = evaluate(model, evaluation)
     periodic.add(config.steps, final)

@@ -17,50 +17,40 @@ from stlreward.experiments.arms import Shaping
 from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
+    embedded,
     from_mapping,
 )
-from stlreward.learners.batched import EnvSeeding, LearnerError
+from stlreward.learners.batched import LearnerError
 from stlreward.learners.ppo import BatchEnv, PPOSettings
 from stlreward.studies.quadrotor.task import POLICY_HIDES, SIGNALS, SPEC
+
+PPO_KEYS = (
+    *("gamma", "learning_rate", "learning_rate_end", "vf_coef", "ent_coef", "max_grad_norm"),
+    *("n_envs", "n_steps", "batch_size", "clip_range", "n_epochs", "gae_lambda"),
+    *("log_std_init", "normalize_observations", "env_seeding"),
+)
+"""The PPO settings a config file sets, as ``learner.<name>``; the others stay SB3's."""
+
+
+def paper_ppo() -> PPOSettings:
+    """PPO of Table II (γ 0.95, learning rate 1e-3, entropy coefficient 0.01, 4 workers of 100
+    steps each per update, minibatch 32; value coefficient, gradient clip and ±ε are SB3's
+    defaults and Table II's); what Table II leaves open is SB3's default."""
+    # 4 x 100 = 400 steps per update is not a multiple of 32: each epoch ends with one of 16
+    return PPOSettings(
+        gamma=0.95, learning_rate=1e-3, ent_coef=0.01, n_envs=4, n_steps=100, batch_size=32
+    )
 
 
 @dataclass(frozen=True)
 class LearnerConfig:
-    """PPO: Table II of the paper; what it leaves open is SB3's default."""
+    """PPO: the vectorised learner's own settings, and what this study adds around them."""
 
-    gamma: float = 0.95
-    """discount factor (Table II)"""
-    learning_rate: float = 1e-3
-    """Adam learning rate (Table II); the start of the schedule if ``learning_rate_end``"""
-    learning_rate_end: float | None = None
-    """None: a constant learning rate (Table II); a value: the rate goes linearly from
-    ``learning_rate`` to this over the run's ``steps`` (SB3's ``LinearSchedule``)"""
-    vf_coef: float = 0.5
-    """value loss coefficient (Table II)"""
-    ent_coef: float = 0.01
-    """entropy coefficient (Table II)"""
-    max_grad_norm: float = 0.5
-    """gradient norm clip (Table II)"""
-    n_envs: int = 4
-    """parallel workers, each an env collecting rollouts (Table II)"""
-    n_steps: int = 100
-    """rollout length per worker (Table II): 4 × 100 = 400 steps per update"""
-    batch_size: int = 32
-    """minibatch (Table II); 400 is not a multiple, so each epoch ends with one of 16"""
-    clip_range: float = 0.2
-    """PPO's clipping parameter ±ε (Table II)"""
-    n_epochs: int = 10
-    """epochs per update (SB3's default; Table II does not say)"""
-    gae_lambda: float = 0.95
-    """GAE λ (SB3's default; Table II does not say)"""
+    ppo: PPOSettings = embedded(paper_ppo, PPO_KEYS)
+    """PPO (:data:`PPO_KEYS` are this section's settings); its networks, the inputs its policy
+    ignores and the features it scales by a constant come from the settings below"""
     net_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the separate tanh policy and value MLPs (SB3's default)"""
-    log_std_init: float = 0.0
-    """initial log standard deviation of the Gaussian policy (SB3's default: std 1, the whole
-    action box)"""
-    normalize_observations: bool = False
-    """the policy sees running-standardised observations (SB3's ``VecNormalize`` of the
-    observations only; the STL arms still read the raw signals)"""
     normalize_rewards: bool = False
     """every arm's rewards divided by the running standard deviation of their discounted
     return, per sub-environment (:class:`~stlreward.shaping.normalize.ReturnStdRewards`, the
@@ -87,12 +77,6 @@ class LearnerConfig:
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
-    env_seeding: EnvSeeding = "independent"
-    """how a run's sub-envs are seeded from its seed
-    (:func:`~stlreward.learners.batched.sub_env_seeds`): ``"independent"`` streams of their
-    own per run; ``"offset"``, SB3's ``make_vec_env`` (sub-env j gets seed + j), which runs of
-    nearby seeds share (the scheme of the results published before independent streams)"""
-
     RETIRED: ClassVar[dict[str, Any]] = {"use_sde": False, "sde_sample_freq": 0}
     """Deleted settings (state-dependent exploration) at the values that switched them off,
     as the published resolved configs hold them."""
@@ -109,7 +93,9 @@ class LearnerConfig:
             )
         if self.reward_norm_memory is not None and not self.normalize_rewards:
             raise ConfigError("learner.reward_norm_memory needs learner.normalize_rewards = true")
-        if self.implementation == "sb3" and (self.normalize_observations or self.normalize_rewards):
+        if self.implementation == "sb3" and (
+            self.ppo.normalize_observations or self.normalize_rewards
+        ):
             raise ConfigError(
                 "learner.normalize_observations and normalize_rewards are implemented by the "
                 "vectorized learner only"
@@ -122,26 +108,12 @@ class LearnerConfig:
     def ppo_settings(self, fixed_scales: tuple[tuple[int, float], ...] = ()) -> PPOSettings:
         """The vectorised learner's settings: the same PPO as the SB3 path's (with the
         observation features that ``fixed_scales`` scales, from the env's layout)."""
-        return PPOSettings(
-            learning_rate=self.learning_rate,
-            learning_rate_end=self.learning_rate_end,
-            n_envs=self.n_envs,
-            n_steps=self.n_steps,
-            batch_size=self.batch_size,
-            n_epochs=self.n_epochs,
-            gamma=self.gamma,
-            gae_lambda=self.gae_lambda,
-            clip_range=self.clip_range,
-            ent_coef=self.ent_coef,
-            vf_coef=self.vf_coef,
-            max_grad_norm=self.max_grad_norm,
-            normalize_observations=self.normalize_observations,
-            log_std_init=self.log_std_init,
+        return replace(
+            self.ppo,
             pi_arch=self.net_arch,
             vf_arch=self.net_arch,
             policy_ignores=POLICY_HIDES[self.policy_inputs],
             fixed_scales=fixed_scales,
-            env_seeding=self.env_seeding,
         )
 
 
@@ -319,7 +291,7 @@ class QuadrotorConfig:
                 "the policy would not see its velocity at all"
             )
         if self.learner.error_integral_scale == "clip" and not (
-            self.env.error_integral is not None and self.learner.normalize_observations
+            self.env.error_integral is not None and self.learner.ppo.normalize_observations
         ):
             raise ConfigError(
                 "learner.error_integral_scale = 'clip' needs env.error_integral and "

@@ -22,8 +22,8 @@ from stlreward.semantics import robustness
 from stlreward.studies.quadrotor.config import (
     EnvConfig,
     EvaluationConfig,
-    LearnerConfig,
     QuadrotorConfig,
+    paper_ppo,
 )
 from stlreward.studies.quadrotor.task import (
     CONJUNCTS,
@@ -34,6 +34,9 @@ from stlreward.studies.quadrotor.task import (
     SIGNALS,
     SPEC,
 )
+
+PAPER_GAMMA = paper_ppo().gamma
+"""The discount a rollout's returns use when its caller gives none: Table II's."""
 
 POSITION, GOAL, BODY_RATE, COLLISION = (
     OBSERVATION_LAYOUT[name] for name in ("position", "goal", "body_rate", "collision")
@@ -76,7 +79,7 @@ def rollout(
     model: Any,
     evaluation: EvaluationConfig,
     env: EnvConfig,
-    gamma: float = LearnerConfig.gamma,
+    gamma: float = PAPER_GAMMA,
     copies: int = 1,
 ) -> Episodes:
     """Run the deterministic policy once on each fixed evaluation episode.
@@ -163,7 +166,7 @@ def _metrics(states: NDArray[np.float64], rewards: NDArray[np.float64]) -> dict[
 
 
 def evaluate(
-    model: Any, evaluation: EvaluationConfig, env: EnvConfig, gamma: float = LearnerConfig.gamma
+    model: Any, evaluation: EvaluationConfig, env: EnvConfig, gamma: float = PAPER_GAMMA
 ) -> dict[str, NDArray[np.float64]]:
     """Per-episode metrics (:func:`episode_metrics`) of the policy on the evaluation episodes."""
     return episode_metrics(rollout(model, evaluation, env, gamma))
@@ -180,7 +183,7 @@ def reference_result(config: QuadrotorConfig, folder: Path | None = None) -> dic
     there.
     """
     controller = GeometricController(action_scale=config.env.action_scale)
-    episodes = rollout(controller, config.evaluation, config.env, config.learner.gamma)
+    episodes = rollout(controller, config.evaluation, config.env, config.learner.ppo.gamma)
     metrics = episode_metrics(episodes)
     result: dict[str, Any] = {
         key: None if math.isnan(value) else value for key, value in summary(metrics).items()

@@ -108,9 +108,9 @@ class _Training:
 
 def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Training:
     learner, seeds = config.learner, [s.seed for s in specs]
-    total = len(seeds) * learner.n_envs
+    total = len(seeds) * learner.ppo.n_envs
     shaper = arms.make_shaper(specs[0].arm, config.shaping, DT)
-    env = vector_env(total, config.env, learner.gamma)
+    env = vector_env(total, config.env, learner.ppo.gamma)
     trainer = PPOTrainer(
         env,
         seeds,
@@ -119,9 +119,9 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
         SIGNALS,
         config.shaping.partial_length,
         normalize=(
-            ReturnStdRewards(total, learner.gamma, memory=learner.reward_norm_memory)
+            ReturnStdRewards(total, learner.ppo.gamma, memory=learner.reward_norm_memory)
             if learner.normalize_rewards
-            else arms.make_normalizer(specs[0].arm, total, learner.gamma)
+            else arms.make_normalizer(specs[0].arm, total, learner.ppo.gamma)
         ),
         statistics=arms.make_statistics(shaper, SPEC, DT),
         total_timesteps=config.steps,
@@ -163,7 +163,7 @@ def train_vectorized(
     boards = [
         SummaryWriter(str(context.dir / "tb" / "run_1"), purge_step=purge) for context in contexts
     ]
-    spec_log = SpecLog(statistics, [c.dir for c in contexts], learner.n_envs, boards)
+    spec_log = SpecLog(statistics, [c.dir for c in contexts], learner.ppo.n_envs, boards)
     spec_log.rows = run.spec_rows
 
     def evaluate_all(step: int) -> tuple[list[Episodes], list[dict[str, NDArray[np.float64]]]]:
@@ -288,7 +288,7 @@ def _chosen(
     if kept.step == run.trainer.num_timesteps:
         return last, extra
     last.save(folder / "last_policy.pt")
-    episodes[k] = rollout(kept.agent, config.evaluation, config.env, config.learner.gamma)
+    episodes[k] = rollout(kept.agent, config.evaluation, config.env, config.learner.ppo.gamma)
     finals[k] = episode_metrics(episodes[k])
     return kept.agent, extra
 
@@ -310,7 +310,11 @@ def _agents_rollout(
 ) -> list[Episodes]:
     """Every agent's deterministic policy on the evaluation episodes, in one batched env."""
     episodes = rollout(
-        _BatchPolicy(trainer), evaluation, config.env, config.learner.gamma, copies=trainer.agents
+        _BatchPolicy(trainer),
+        evaluation,
+        config.env,
+        config.learner.ppo.gamma,
+        copies=trainer.agents,
     )
     count = evaluation.episodes
     blocks = [slice(k * count, (k + 1) * count) for k in range(trainer.agents)]
@@ -350,28 +354,31 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     # agent's sub-envs; its infos carry each episode's return under reward (6), so
     # episodes.csv logs reward (6) for every arm.
     envs = SB3VecEnv(
-        vector_env(learner.n_envs, config.env, learner.gamma),  # type: ignore[arg-type]
-        sub_env_seeds(spec.seed, learner.n_envs, learner.env_seeding),
+        vector_env(learner.ppo.n_envs, config.env, learner.ppo.gamma),  # type: ignore[arg-type]
+        sub_env_seeds(spec.seed, learner.ppo.n_envs, learner.ppo.env_seeding),
     )
     shaper = arms.make_shaper(spec.arm, config.shaping, DT)
     model = PPO(
         "MlpPolicy",
         envs,
-        gamma=learner.gamma,
+        gamma=learner.ppo.gamma,
         learning_rate=(
-            learner.learning_rate
-            if learner.learning_rate_end is None
-            else LinearSchedule(learner.learning_rate, learner.learning_rate_end, 1.0)
+            learner.ppo.learning_rate
+            if learner.ppo.learning_rate_end is None
+            else LinearSchedule(learner.ppo.learning_rate, learner.ppo.learning_rate_end, 1.0)
         ),
-        vf_coef=learner.vf_coef,
-        ent_coef=learner.ent_coef,
-        max_grad_norm=learner.max_grad_norm,
-        n_steps=learner.n_steps,
-        batch_size=learner.batch_size,
-        clip_range=learner.clip_range,
-        n_epochs=learner.n_epochs,
-        gae_lambda=learner.gae_lambda,
-        policy_kwargs={"net_arch": list(learner.net_arch), "log_std_init": learner.log_std_init},
+        vf_coef=learner.ppo.vf_coef,
+        ent_coef=learner.ppo.ent_coef,
+        max_grad_norm=learner.ppo.max_grad_norm,
+        n_steps=learner.ppo.n_steps,
+        batch_size=learner.ppo.batch_size,
+        clip_range=learner.ppo.clip_range,
+        n_epochs=learner.ppo.n_epochs,
+        gae_lambda=learner.ppo.gae_lambda,
+        policy_kwargs={
+            "net_arch": list(learner.net_arch),
+            "log_std_init": learner.ppo.log_std_init,
+        },
         rollout_buffer_class=STLRolloutBuffer,
         rollout_buffer_kwargs={
             "shaper": shaper,
@@ -385,7 +392,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     )
 
     progress = PeriodicEvaluation(
-        lambda m: evaluate(m, evaluation, config.env, learner.gamma),
+        lambda m: evaluate(m, evaluation, config.env, learner.ppo.gamma),
         evaluation.every,
         config.steps,
         context,
@@ -402,7 +409,7 @@ def train_sb3(spec: RunSpec, context: RunContext) -> dict[str, Any]:
     model.learn(config.steps, callback=CallbackList([*callbacks, progress]), tb_log_name="run")
     training_seconds = time.perf_counter() - start - progress.seconds
 
-    episodes = rollout(model, evaluation, config.env, learner.gamma)
+    episodes = rollout(model, evaluation, config.env, learner.ppo.gamma)
     final = episode_metrics(episodes)
     progress.add(model.num_timesteps, final)
     write_rows(context.dir / "eval.csv", progress.rows)
