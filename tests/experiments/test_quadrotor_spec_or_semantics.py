@@ -23,7 +23,7 @@ def test_every_cell_of_the_sweep_is_one_committed_config_and_every_config_a_cell
     }
     matched = set()
     for cell in sweep.cells:
-        (arm,) = cell.config.arms
+        arms = cell.config.arms
         same = [
             name
             for name, config in configs.items()
@@ -33,9 +33,9 @@ def test_every_cell_of_the_sweep_is_one_committed_config_and_every_config_a_cell
                 for field in ("env", "learner", "evaluation", "steps", "seeds", "first_seed")
             )
             # vanilla reads no shaping setting (the case study's `reads`)
-            and (arm == "vanilla" or config.shaping == cell.config.shaping)
+            and (arms == ("vanilla",) or config.shaping == cell.config.shaping)
         ]
-        assert len(same) == 1, f"cell {cell.tag or 'base'} ({arm}) matches {same}"
+        assert len(same) == 1, f"cell {cell.tag} matches {same}"
         matched.add(same[0])
     assert matched == set(configs)
 
