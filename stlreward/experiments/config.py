@@ -25,13 +25,14 @@ import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 from stlreward.errors import STLError
 
 __all__ = [
     "ConfigError",
     "EvaluationSchedule",
+    "Retired",
     "embedded",
     "from_mapping",
     "load_config",
@@ -44,6 +45,32 @@ T = TypeVar("T")
 
 class ConfigError(STLError, ValueError):
     """A config file or override does not fit the experiment's settings."""
+
+
+class Retired(NamedTuple):
+    """A deleted setting, as a config class's ``RETIRED`` (setting name to this) keeps it.
+
+    The published resolved configs (``docs/results/*config.json``) spell out every setting of
+    their day, so a setting deleted since is still in them, at the value that did nothing;
+    :func:`from_mapping` accepts and drops that value and refuses any other, saying what the
+    setting did, since a config that asks for it expects what no longer happens.
+
+    Example:
+        >>> @dataclass(frozen=True)
+        ... class Settings:
+        ...     RETIRED = {"fast": Retired(False, "skipped checks")}
+        >>> from_mapping(Settings, {"fast": False})
+        Settings()
+        >>> from_mapping(Settings, {"fast": True})  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        stlreward.experiments.config.ConfigError: config: fast was removed (it skipped checks); ...
+    """
+
+    inert: Any
+    """the value at which the setting did nothing"""
+    did: str
+    """what its other values did, for the refusal ("was removed (it ...)")"""
 
 
 @dataclass(frozen=True)
@@ -172,17 +199,14 @@ def _start(item: dataclasses.Field[Any], base: Any, hint: Any) -> Any:
 
 
 def _without_retired(cls: type[Any], data: Mapping[str, Any], where: str) -> Mapping[str, Any]:
-    """``data`` without the settings ``cls`` retired (its ``RETIRED``: name to inert value).
-
-    The published resolved configs (``docs/results/*config.json``) spell out every setting of
-    their day, so a setting deleted since is still in them, at the value that did nothing; that
-    value is accepted and dropped, any other refused: it asked for what no longer exists.
-    """
-    retired: Mapping[str, Any] = getattr(cls, "RETIRED", {})
-    for name in retired.keys() & data.keys():
-        if data[name] != retired[name]:
+    """``data`` without the settings ``cls`` retired (its ``RETIRED``: name to
+    :class:`Retired`): an inert value is dropped, any other refused."""
+    retired: Mapping[str, Retired] = getattr(cls, "RETIRED", {})
+    for name in sorted(retired.keys() & data.keys()):
+        inert, did = retired[name]
+        if data[name] != inert:
             raise ConfigError(
-                f"{where}: {name} was removed; only its inert value {retired[name]!r} is "
+                f"{where}: {name} was removed (it {did}); only its inert value {inert!r} is "
                 f"accepted, received {data[name]!r}"
             )
     return {name: value for name, value in data.items() if name not in retired}

@@ -106,6 +106,7 @@ def test_evaluation_metrics_match_a_hand_computation(command: float) -> None:
         ("env", "near_goal_scale", 0.05, 0.1),
         ("learner", "use_sde", False, True),
         ("learner", "sde_sample_freq", 0, 4),
+        ("learner", "error_integral_scale", "clip", "running"),
     ],
 )
 def test_a_deleted_setting_loads_at_its_inert_value_only(
@@ -114,7 +115,7 @@ def test_a_deleted_setting_loads_at_its_inert_value_only(
     """The published resolved configs hold deleted settings at the values that did nothing."""
     loaded = from_mapping(QuadrotorConfig, {section: {key: inert}})
     assert loaded == QuadrotorConfig()
-    with pytest.raises(ConfigError, match=f"{key} was removed; only its inert value"):
+    with pytest.raises(ConfigError, match=rf"{key} was removed \(it .+\); only its inert value"):
         from_mapping(QuadrotorConfig, {section: {key: other}})
 
 
@@ -172,7 +173,6 @@ def test_config_defaults_are_table_ii() -> None:
             {"learner": {"policy_inputs": "relative", "implementation": "sb3"}},
             "needs the vectorized learner",
         ),
-        ({"learner": {"error_integral_scale": "clip"}}, "needs env.error_integral"),
         ({"evaluation": {"select_over": 1.0}}, r"select_over must be in \[0, 1\)"),
         ({"evaluation": {"select_over": 0.5, "every": 0}}, "needs evaluation.every > 0"),
         (
@@ -259,9 +259,17 @@ def test_the_error_integral_scaled_by_its_clip_is_the_observations_last_three_va
     data: dict[str, dict[str, object]] = {
         "env": {"extended_observation": True, "error_integral": 0.1}
     }
-    assert from_mapping(QuadrotorConfig, data).fixed_scales() == ()  # running statistics
-    data["learner"] = {"error_integral_scale": "clip", "normalize_observations": True}
+    assert from_mapping(QuadrotorConfig, data).fixed_scales() == ()  # nothing is normalised
+    data["learner"] = {"normalize_observations": True}
     config = from_mapping(QuadrotorConfig, data)
+    assert config == from_mapping(
+        QuadrotorConfig, {**data, "learner": {**data["learner"], "error_integral_scale": "clip"}}
+    )
+    with pytest.raises(ConfigError, match="by their running statistics at 'running'"):
+        from_mapping(
+            QuadrotorConfig,
+            {**data, "learner": {**data["learner"], "error_integral_scale": "running"}},
+        )
     fixed = config.fixed_scales()
     assert fixed == ((23, 0.1), (24, 0.1), (25, 0.1))
     assert config.learner.ppo_settings(fixed).fixed_scales == fixed

@@ -17,6 +17,7 @@ from stlreward.experiments.arms import Shaping
 from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
+    Retired,
     embedded,
     from_mapping,
 )
@@ -67,19 +68,22 @@ class LearnerConfig:
     6–8), which it reads in the heading frame instead (needs ``env.heading_frame``), so that
     what it does about an offset cannot depend on its yaw either; the value network still
     sees everything"""
-    error_integral_scale: Literal["running", "clip"] = "running"
-    """how ``normalize_observations`` scales ``env.error_integral``'s three values:
-    ``"running"``, by their running statistics like every other feature; ``"clip"``, divided by
-    their clip (``env.error_integral`` · 1 s) into ± 1. The integral is 0 wherever the quadrotor
-    is farther from its goal than its radius, most training steps, so its running std ends near
-    1 mm s and a policy that first dwells near a goal sees those inputs jump to the clip
-    (candidate v9 in docs/results/quadrotor-history.md)"""
     implementation: Literal["vectorized", "sb3"] = "vectorized"
     """``"vectorized"``: every seed of an arm in one batch (:mod:`stlreward.learners.ppo`);
     ``"sb3"``: one Stable-Baselines3 ``PPO`` per run (the same algorithm, slower)"""
-    RETIRED: ClassVar[dict[str, Any]] = {"use_sde": False, "sde_sample_freq": 0}
-    """Deleted settings (state-dependent exploration) at the values that switched them off,
-    as the published resolved configs hold them."""
+    RETIRED: ClassVar[dict[str, Retired]] = {
+        "use_sde": Retired(False, "turned on gSDE, state-dependent exploration"),
+        "sde_sample_freq": Retired(0, "set how often gSDE drew its noise weights"),
+        "error_integral_scale": Retired(
+            "clip",
+            "standardised env.error_integral's values by their running statistics at "
+            "'running'; 0 on most steps, their std ended near 1 mm s and they reached the "
+            "policy at the +-10 clip once it dwelt near a goal. They are divided by their clip "
+            "now, as at 'clip'",
+        ),
+    }
+    """Deleted settings, at the values the published resolved configs hold them: gSDE's,
+    switched off, and the error integral's scale, at the one rule that is left."""
 
     def __post_init__(self) -> None:
         if self.implementation not in ("vectorized", "sb3"):
@@ -151,17 +155,18 @@ class EnvConfig:
     of the approach over the whole input range of the policy (None: not)"""
     error_integral: float | None = None
     """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
-    each axis clipped to ± r · 1 s (None: not)"""
+    each axis clipped to ± r · 1 s (None: not); ``learner.normalize_observations`` divides
+    them by that clip (:meth:`QuadrotorConfig.fixed_scales`)"""
     heading_frame: bool = False
     """the appended goal-relative values (goal − position, the near-goal error, the error
     integral) in the heading frame (the world frame turned about z by the yaw), and the
     velocity in that frame appended after the rotor speeds; the paper's 16 stay as they are"""
 
-    RETIRED: ClassVar[dict[str, Any]] = {
-        "curriculum_steps": 0,
-        "curriculum_start": 0.1,
-        "near_goal_share": 0.0,
-        "near_goal_scale": 0.05,
+    RETIRED: ClassVar[dict[str, Retired]] = {
+        "curriculum_steps": Retired(0, "ran a goal curriculum over that many training steps"),
+        "curriculum_start": Retired(0.1, "set the goal curriculum's first fraction"),
+        "near_goal_share": Retired(0.0, "started that share of training episodes by the goal"),
+        "near_goal_scale": Retired(0.05, "set how near the goal those episodes started"),
     }
     """Deleted settings (a goal curriculum, near-goal training episodes) at the values that
     switched them off, as the published resolved configs hold them."""
@@ -268,11 +273,15 @@ class QuadrotorConfig:
         return self.learner.ppo_settings(self.fixed_scales())
 
     def fixed_scales(self) -> tuple[tuple[int, float], ...]:
-        """``(index, scale)`` of the observation features scaled by a constant, not by running
-        statistics: the error integral's three (appended last) under
-        ``learner.error_integral_scale = "clip"``."""
+        """``(index, scale)`` of the observation features that ``learner.normalize_observations``
+        divides by a constant, not by running statistics: the error integral's three, by their
+        clip (``env.error_integral`` · 1 s) into ± 1. The integral is 0 wherever the quadrotor
+        is farther from its goal than its radius, most training steps, so its running std
+        would end near 1 mm s, and a policy that first dwells near a goal would see those
+        inputs jump to the ± 10 clip and leave (design v9 in
+        ``docs/results/quadrotor-history.md``: no policy learnt to hold)."""
         radius = self.env.error_integral
-        if self.learner.error_integral_scale != "clip" or radius is None:
+        if radius is None or not self.learner.ppo.normalize_observations:
             return ()
         columns = self.env.observation_layout()["error_integral"]
         return tuple((index, float(radius)) for index in range(columns.start, columns.stop))
@@ -289,13 +298,6 @@ class QuadrotorConfig:
             raise ConfigError(
                 "learner.policy_inputs = 'heading' needs env.heading_frame = true: without it "
                 "the policy would not see its velocity at all"
-            )
-        if self.learner.error_integral_scale == "clip" and not (
-            self.env.error_integral is not None and self.learner.ppo.normalize_observations
-        ):
-            raise ConfigError(
-                "learner.error_integral_scale = 'clip' needs env.error_integral and "
-                "learner.normalize_observations = true"
             )
         evaluation = self.evaluation
         if not 0 <= evaluation.trajectories <= evaluation.episodes:
@@ -381,10 +383,6 @@ LEARNING_DESIGN: dict[str, Any] = {
         # the policy does not read the absolute position and goal, only their difference, so
         # where it comes to rest cannot depend on where the goal is (the critic reads all)
         "policy_inputs": "relative",
-        # the integral divided by its clip into +-1: standardised by its running std (about
-        # 1 mm s, as it is 0 on most steps) it hit the +-10 clip the moment a policy dwelt
-        # near its goal, and no policy learnt to hold (candidate v9)
-        "error_integral_scale": "clip",
     },
     # -60.5 / (1 - 0.995): the worst rate margin's discounted return at the design's gamma
     "shaping": {
