@@ -30,7 +30,7 @@ import numpy as np
 from scipy.stats import mannwhitneyu  # type: ignore[import-untyped]
 
 from research._study import OMEGA, QuadrotorConfig, rollout
-from stlreward.experiments.config import load_config
+from stlreward.experiments.config import from_mapping
 from stlreward.experiments.stats import mean_ci
 from stlreward.learners.ppo import PPOAgent
 
@@ -116,7 +116,9 @@ def peak_rates(arm: Arm) -> dict[int, float]:
     for seed, path in arm.runs().items():
         if not (path / "result.json").exists() or not (path / "policy.pt").exists():
             continue
-        config = load_config(QuadrotorConfig, path / "config.json")
+        # the run's own settings, as its record keeps them (experiment and sweep folders alike)
+        params = json.loads((path / "result.json").read_text())["spec"]["params"]
+        config = from_mapping(QuadrotorConfig, {**params, "arms": [arm.name], "seeds": 1})
         episodes = rollout(
             PPOAgent.load(path / "policy.pt"),
             config.evaluation,
