@@ -9,8 +9,9 @@ the others are tested against (Mann–Whitney U, two-sided, the seeds as samples
 
 - **Final**: every finished run's ``result.json`` (the policy the run reports, chosen on
   validation episodes where the config selects), mean [95 % CI] over seeds: hold, success,
-  final distance, time to goal, the share of steps over 5°/s; and the peak body rate, from the
-  run's saved policy flown again on the held-out episodes (``--no-fly`` leaves it out).
+  final distance, time to goal, the share of steps over 5°/s; and the peak body rate (each
+  held-out episode's largest, mean over episodes), from the run's saved policy flown again on
+  the held-out episodes (``--no-fly`` leaves it out).
 - **By step**: hold and final distance at each of ``--steps`` (env steps, in millions), from
   every run's ``eval.csv``, finished or not.
 - **Binding**: which conjunct of each arm's spec decided the minimum, as the share of steps in
@@ -110,8 +111,8 @@ def _p(p: float) -> str:
 
 
 def peak_rates(arm: Arm) -> dict[int, float]:
-    """Each finished seed's peak body rate (rad/s) over the held-out episodes, its reported
-    policy flown again (deterministic, as evaluated)."""
+    """Each finished seed's peak body rate (rad/s): each held-out episode's largest ‖θ̇‖, mean
+    over the episodes, its reported policy flown again (deterministic, as evaluated)."""
     out = {}
     for seed, path in arm.runs().items():
         if not (path / "result.json").exists() or not (path / "policy.pt").exists():
@@ -126,7 +127,7 @@ def peak_rates(arm: Arm) -> dict[int, float]:
             config.learner.ppo.gamma,
         )
         rates = np.linalg.norm(episodes.states[:, 1:, OMEGA], axis=-1)
-        out[seed] = float(np.nanmax(rates))
+        out[seed] = float(np.mean(np.nanmax(rates, axis=1)))
     return out
 
 
