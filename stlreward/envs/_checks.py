@@ -84,3 +84,36 @@ def point(name: str, values: Any) -> NDArray[np.float64]:
     if len(items) != 3 or not all(is_number(v) and math.isfinite(v) for v in items):
         raise problem
     return np.array([float(v) for v in items], dtype=np.float64)
+
+
+def goal_box(goal_low: Any, goal_high: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The goal box's corners as float64 arrays if each is a :func:`point` and ``goal_low``
+    does not exceed ``goal_high``.
+
+    Raises:
+        EnvError: otherwise.
+    """
+    low, high = point("goal_low", goal_low), point("goal_high", goal_high)
+    if np.any(low > high):
+        raise EnvError(f"goal_low {goal_low!r} must not exceed goal_high {goal_high!r}")
+    return low, high
+
+
+def finite_array(name: str, values: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``values`` as float64 of ``shape`` if they are finite real numbers: NaN or infinity in
+    an action would silently poison the simulator's state.
+
+    Raises:
+        EnvError: otherwise, naming ``name``.
+    """
+    try:
+        if np.iscomplexobj(values):  # a cast to float would drop the imaginary part silently
+            raise TypeError
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise EnvError(f"{name} must be numbers of shape {shape}, got {values!r}") from None
+    if array.shape != shape:
+        raise EnvError(f"{name} must have shape {shape}, got shape {array.shape}")
+    if not np.isfinite(array).all():
+        raise EnvError(f"{name} must be finite, got {array.tolist()}")
+    return array

@@ -9,9 +9,9 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from stlreward.envs._checks import is_number
+from stlreward.envs._checks import finite_array, is_number
 from stlreward.envs._dynamics import CRAZYFLIE_2, QuadrotorParams
-from stlreward.envs.quadrotor_v0 import QuadrotorEnv, _checked_action
+from stlreward.envs.quadrotor_v0 import QuadrotorEnv
 from stlreward.errors import EnvError
 
 __all__ = ["HoverCentredAction", "hover_centred_action"]
@@ -106,6 +106,6 @@ class HoverCentredAction(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any], N
         self, action: NDArray[Any]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Command the rotor speeds of ``action`` for 5 ms."""
-        command = _checked_action(action, (4,), "action")
+        command = finite_array("action", action, (4,))
         speeds = hover_rotor_speeds(command, self.scale, self._quadrotor.params)
         return self._quadrotor.step_rotor_speeds(speeds)

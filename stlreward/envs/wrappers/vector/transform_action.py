@@ -8,7 +8,8 @@ import numpy as np
 from gymnasium.vector import VectorEnv, VectorWrapper
 from numpy.typing import NDArray
 
-from stlreward.envs.quadrotor_v0 import QuadrotorVectorEnv, _checked_action
+from stlreward.envs._checks import finite_array
+from stlreward.envs.quadrotor_v0 import QuadrotorVectorEnv
 from stlreward.envs.wrappers.transform_action import check_scale, hover_rotor_speeds
 from stlreward.errors import EnvError
 
@@ -47,6 +48,6 @@ class HoverCentredAction(VectorWrapper):
         self, actions: NDArray[Any]
     ) -> tuple[NDArray[np.float32], NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
         """Command the rotor speeds of ``actions`` (shape ``(N, 4)``) for 5 ms."""
-        commands = _checked_action(actions, (self.num_envs, 4), "actions")
+        commands = finite_array("actions", actions, (self.num_envs, 4))
         speeds = hover_rotor_speeds(commands, self.scale, self._quadrotors.params)
         return self._quadrotors.step_rotor_speeds(speeds)
