@@ -3,7 +3,7 @@ batch of agents) and the SB3 path."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,6 +19,7 @@ from stlreward.experiments.config import from_mapping
 from stlreward.experiments.logs import EpisodeLog, SpecLog, steps_to_solve, summary, write_rows
 from stlreward.experiments.records import RunContext, RunSpec
 from stlreward.experiments.sb3_callbacks import PeriodicEvaluation
+from stlreward.experiments.training import Cadence, train_batch
 from stlreward.integrations.sb3 import DoubleDQN, STLLoggerCallback, STLReplayBuffer
 from stlreward.integrations.sb3.callbacks import EpisodeLogger, EpisodeTargetSync
 from stlreward.learners.dqn import VectorDoubleDQN
@@ -60,75 +61,114 @@ def train_vectorized(
     """
     arm_names = [spec.arm for spec in specs]
     order = sorted(range(len(specs)), key=lambda i: arm_names.index(arm_names[i]))  # by arm
-    specs, contexts = [specs[i] for i in order], [contexts[i] for i in order]
-    config = _config(specs[0])
-    evaluation, seeds = config.evaluation, [spec.seed for spec in specs]
-    logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
-    # the same folder layout as SB3's tensorboard_log (tb/run_1), with the evaluations
-    boards = [SummaryWriter(str(context.dir / "tb" / "run_1")) for context in contexts]
-    recorders, spec_logs = [], []
-    for arm in dict.fromkeys(spec.arm for spec in specs):
-        block = [k for k, spec in enumerate(specs) if spec.arm == arm]
-        shaper = arms.make_shaper(arm, config.shaping, DT)
-        statistics = arms.make_statistics(shaper, SPEC, DT)
-        recorders.append(
-            PartialSignalRecorder(
-                shaper,
-                SIGNALS,
-                len(block),
-                partial_length=config.shaping.partial_length,
-                normalize=arms.make_normalizer(arm, len(block), config.learner.dqn.gamma),
-                statistics=statistics,
-            )
-        )
-        folders, writers = [contexts[k].dir for k in block], [boards[k] for k in block]
-        spec_logs.append(SpecLog(statistics, folders, boards=writers))
-    agents = VectorDoubleDQN(
-        SeededCartPoles(seeds),
-        None,
-        None,
-        config.learner.dqn,
-        seeds,
-        recorder=RecorderGroup(recorders),
-    )
-    rows: list[list[dict[str, float]]] = [[] for _ in specs]
-    lengths, returns = np.zeros(len(specs), dtype=np.int64), np.zeros(len(specs))
-
-    def on_step(agents: VectorDoubleDQN, step: Any) -> None:
-        lengths[:] += 1
-        returns[:] += vanilla_rewards(step)
-        for k in np.flatnonzero(step.terminated | step.truncated):
-            logs[k].write(agents.num_timesteps, int(lengths[k]), float(returns[k]))
-        lengths[step.terminated | step.truncated] = 0
-        returns[step.terminated | step.truncated] = 0.0
-        steps_done = int(agents.num_timesteps)
-        if evaluation.every and steps_done % evaluation.every == 0 and steps_done < config.steps:
-            for agent, metrics in enumerate(evaluate_agents(agents.greedy, len(seeds), evaluation)):
-                rows[agent].append({"step": float(steps_done), **summary(metrics)})
-                write_rows(contexts[agent].dir / "eval.csv", rows[agent])  # readable while running
-                for key, value in rows[agent][-1].items():
-                    boards[agent].add_scalar(f"eval/{key}", value, steps_done)
-                boards[agent].add_scalar("train/loss", float(agents.losses[agent]), steps_done)
-        if steps_done % STL_WINDOW == 0 or steps_done == config.steps:
-            agents.record_steps()  # the window's steps, not only those of past gradient steps
-            for spec_log in spec_logs:
-                spec_log.record(steps_done)
-        if steps_done % 100 == 0 or steps_done == config.steps:
-            for context in contexts:
-                context.progress(steps_done, config.steps)
-
+    batch = _DQNBatch([specs[i] for i in order], [contexts[i] for i in order])
     try:
-        agents.learn(config.steps, env_reward=vanilla_rewards, on_step=on_step)
+        train_batch(batch, batch.config.steps, batch.config.evaluation.every, batch.contexts)
     finally:
-        for log, board in zip(logs, boards, strict=True):
+        batch.close()
+    results = batch.results()
+    return [results[order.index(i)] for i in range(len(order))]
+
+
+class _DQNBatch:
+    """A :class:`~stlreward.experiments.training.Batch` of Double DQN agents, one per run. The
+    learner keeps its own loop, so the whole run is one chunk, never checkpointed midway."""
+
+    def __init__(self, specs: Sequence[RunSpec], contexts: Sequence[RunContext]) -> None:
+        self.config = config = _config(specs[0])
+        self.contexts, seeds = list(contexts), [spec.seed for spec in specs]
+        self.cadence = Cadence(next_evaluation=config.evaluation.every)
+        self.episode_logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
+        # the same folder layout as SB3's tensorboard_log (tb/run_1), with the evaluations
+        self.boards = [SummaryWriter(str(context.dir / "tb" / "run_1")) for context in contexts]
+        recorders, self.spec_logs = [], []
+        for arm in dict.fromkeys(spec.arm for spec in specs):
+            block = [k for k, spec in enumerate(specs) if spec.arm == arm]
+            shaper = arms.make_shaper(arm, config.shaping, DT)
+            statistics = arms.make_statistics(shaper, SPEC, DT)
+            recorders.append(
+                PartialSignalRecorder(
+                    shaper,
+                    SIGNALS,
+                    len(block),
+                    partial_length=config.shaping.partial_length,
+                    normalize=arms.make_normalizer(arm, len(block), config.learner.dqn.gamma),
+                    statistics=statistics,
+                )
+            )
+            folders, writers = [contexts[k].dir for k in block], [self.boards[k] for k in block]
+            self.spec_logs.append(SpecLog(statistics, folders, boards=writers))
+        self.agents = VectorDoubleDQN(
+            SeededCartPoles(seeds),
+            None,
+            None,
+            config.learner.dqn,
+            seeds,
+            recorder=RecorderGroup(recorders),
+        )
+        self.eval_rows: list[list[dict[str, float]]] = [[] for _ in specs]
+        self.lengths = np.zeros(len(specs), dtype=np.int64)
+        self.returns = np.zeros(len(specs))
+
+    @property
+    def steps_done(self) -> int:
+        return int(self.agents.num_timesteps)
+
+    def train(self, on_step: Callable[[int], None]) -> None:
+        def each_step(agents: VectorDoubleDQN, step: Any) -> None:
+            self._log_episodes(step)
+            on_step(self.steps_done)
+            steps_done = self.steps_done
+            if steps_done % STL_WINDOW == 0 or steps_done == self.config.steps:
+                agents.record_steps()  # the window's steps, not only those of past gradient steps
+                for spec_log in self.spec_logs:
+                    spec_log.record(steps_done)
+
+        self.agents.learn(self.config.steps, env_reward=vanilla_rewards, on_step=each_step)
+
+    def _log_episodes(self, step: Any) -> None:
+        self.lengths[:] += 1
+        self.returns[:] += vanilla_rewards(step)
+        ended = step.terminated | step.truncated
+        for k in np.flatnonzero(ended):
+            self.episode_logs[k].write(
+                self.agents.num_timesteps, int(self.lengths[k]), float(self.returns[k])
+            )
+        self.lengths[ended] = 0
+        self.returns[ended] = 0.0
+
+    def evaluate(self, step: int) -> None:
+        agents, rows = self.agents, self.eval_rows
+        for k, metrics in enumerate(self._evaluations()):
+            rows[k].append({"step": float(step), **summary(metrics)})
+            write_rows(self.contexts[k].dir / "eval.csv", rows[k])  # readable while running
+            for key, value in rows[k][-1].items():
+                self.boards[k].add_scalar(f"eval/{key}", value, step)
+            self.boards[k].add_scalar("train/loss", float(agents.losses[k]), step)
+
+    def log(self) -> None:
+        """Nothing per chunk: the episodes and spec statistics are logged step by step."""
+
+    def state(self) -> Any:
+        raise NotImplementedError("the Double DQN learner keeps its own loop: one chunk")
+
+    def close(self) -> None:
+        for log, board in zip(self.episode_logs, self.boards, strict=True):
             log.close()
             board.close()
-    results = []
-    for k, metrics in enumerate(evaluate_agents(agents.greedy, len(seeds), evaluation)):
-        rows[k].append({"step": float(config.steps), **summary(metrics)})
-        write_rows(contexts[k].dir / "eval.csv", rows[k])
-        results.append(_result(rows[k], metrics, evaluation))
-    return [results[order.index(i)] for i in range(len(order))]
+
+    def results(self) -> list[dict[str, Any]]:
+        """Every run's final evaluation, its last row of ``eval.csv``, and its result."""
+        steps, evaluation, results = self.config.steps, self.config.evaluation, []
+        for k, metrics in enumerate(self._evaluations()):
+            self.eval_rows[k].append({"step": float(steps), **summary(metrics)})
+            write_rows(self.contexts[k].dir / "eval.csv", self.eval_rows[k])
+            results.append(_result(self.eval_rows[k], metrics, evaluation))
+        return results
+
+    def _evaluations(self) -> list[dict[str, NDArray[np.float64]]]:
+        agents = self.agents
+        return list(evaluate_agents(agents.greedy, agents.num_agents, self.config.evaluation))
 
 
 def vanilla_rewards(step: Any) -> NDArray[np.float64]:
