@@ -1,8 +1,14 @@
-"""Walking formulas: children, every node, the signals read, the horizon, rewriting predicates.
+"""Walking formulas: dispatch on node types, children, every node, the signals read, the
+horizon, rewriting predicates.
 
-The one place that knows how a formula's nodes hang together, for the semantics compiler
-(:mod:`stlreward.semantics.evaluate`) and the rewrites of the shaping layer
+The one place that knows how a formula's nodes hang together and which kinds of node there are,
+for the offline compiler (:mod:`stlreward.semantics.evaluate`), the monitor's graph
+(:mod:`stlreward.monitor`) and the rewrites of the shaping layer
 (:func:`~stlreward.shaping.scale_predicates`). Every walk is iterative where formulas can be deep.
+
+A compiler that turns each kind of node into something (a step, a streaming node) implements
+:class:`FormulaVisitor` and :class:`ExprVisitor`, one ``visit_<kind>`` method per node class, and
+calls :func:`dispatch`; mypy checks that no kind is missing.
 
 Example:
     >>> from stlreward.logic import parse
@@ -17,20 +23,30 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
+from typing import Any, Protocol, TypeVar, overload
 
 from stlreward.errors import FormulaError
 from stlreward.logic.ast import (
     Always,
+    And,
+    BinOp,
     Component,
+    Constant,
     Eventually,
+    Expr,
     Fall,
     Formula,
     Function,
     Historically,
+    Iff,
+    Implies,
+    Neg,
     Next,
     Node,
+    Not,
     Once,
+    Or,
     Predicate,
     Previous,
     Rise,
@@ -38,10 +54,17 @@ from stlreward.logic.ast import (
     Since,
     Truth,
     Until,
+    Xor,
 )
 
 __all__ = [
+    "EXPRESSIONS",
+    "FORMULAS",
+    "ExprVisitor",
+    "FormulaVisitor",
     "children",
+    "dispatch",
+    "is_vector",
     "horizon",
     "looks_back",
     "map_predicates",
@@ -49,6 +72,96 @@ __all__ = [
     "vector_signals",
     "walk",
 ]
+
+
+R = TypeVar("R")
+R_co = TypeVar("R_co", covariant=True)
+
+#: The kinds of expression node, each visited by ``ExprVisitor.visit_<name in lower case>``.
+EXPRESSIONS: tuple[type[Expr], ...] = (Signal, Constant, Neg, BinOp, Function, Component)
+#: The kinds of formula node, each visited by ``FormulaVisitor.visit_<name in lower case>``.
+FORMULAS: tuple[type[Formula], ...] = (
+    Predicate,
+    Truth,
+    Not,
+    And,
+    Or,
+    Implies,
+    Iff,
+    Xor,
+    Rise,
+    Fall,
+    Next,
+    Previous,
+    Always,
+    Eventually,
+    Historically,
+    Once,
+    Until,
+    Since,
+)
+_METHODS = {kind: f"visit_{kind.__name__.lower()}" for kind in (*EXPRESSIONS, *FORMULAS)}
+
+
+class ExprVisitor(Protocol[R_co]):
+    """One method per kind of expression node (:data:`EXPRESSIONS`); see :func:`dispatch`."""
+
+    def visit_signal(self, node: Signal) -> R_co: ...
+    def visit_constant(self, node: Constant) -> R_co: ...
+    def visit_neg(self, node: Neg) -> R_co: ...
+    def visit_binop(self, node: BinOp) -> R_co: ...
+    def visit_function(self, node: Function) -> R_co: ...
+    def visit_component(self, node: Component) -> R_co: ...
+
+
+class FormulaVisitor(Protocol[R_co]):
+    """One method per kind of formula node (:data:`FORMULAS`); see :func:`dispatch`.
+
+    Kinds handled alike share one method under several names (``visit_and = visit_or = …``).
+    """
+
+    def visit_predicate(self, node: Predicate) -> R_co: ...
+    def visit_truth(self, node: Truth) -> R_co: ...
+    def visit_not(self, node: Not) -> R_co: ...
+    def visit_and(self, node: And) -> R_co: ...
+    def visit_or(self, node: Or) -> R_co: ...
+    def visit_implies(self, node: Implies) -> R_co: ...
+    def visit_iff(self, node: Iff) -> R_co: ...
+    def visit_xor(self, node: Xor) -> R_co: ...
+    def visit_rise(self, node: Rise) -> R_co: ...
+    def visit_fall(self, node: Fall) -> R_co: ...
+    def visit_next(self, node: Next) -> R_co: ...
+    def visit_previous(self, node: Previous) -> R_co: ...
+    def visit_always(self, node: Always) -> R_co: ...
+    def visit_eventually(self, node: Eventually) -> R_co: ...
+    def visit_historically(self, node: Historically) -> R_co: ...
+    def visit_once(self, node: Once) -> R_co: ...
+    def visit_until(self, node: Until) -> R_co: ...
+    def visit_since(self, node: Since) -> R_co: ...
+
+
+@overload
+def dispatch(node: Formula, visitor: FormulaVisitor[R]) -> R: ...
+@overload
+def dispatch(node: Expr, visitor: ExprVisitor[R]) -> R: ...
+def dispatch(node: Node, visitor: Any) -> Any:
+    """``visitor``'s method for the kind of ``node``, applied to it (one ``visit_*`` call).
+
+    A subclass of a node class is visited as that class.
+
+    Example:
+        >>> from stlreward.logic import parse
+        >>> class Depth:
+        ...     def visit_always(self, node): return 1 + dispatch(node.arg, self)
+        ...     def visit_predicate(self, node): return 0
+        >>> dispatch(parse("G(G(x > 0))"), Depth())
+        2
+    """
+    for kind in type(node).__mro__:
+        method = _METHODS.get(kind)
+        if method is not None:
+            return getattr(visitor, method)(node)
+    raise FormulaError(f"{type(node).__name__} is not a kind of node ({node})")
 
 
 def children(node: Node) -> tuple[Node, ...]:
@@ -99,6 +212,29 @@ def vector_signals(formula: Formula) -> frozenset[str]:
 def is_scalarising(node: Node) -> bool:
     """Whether ``node`` turns a vector into a number (``norm(v)`` or ``v[i]``)."""
     return isinstance(node, Component) or (isinstance(node, Function) and node.name == "norm")
+
+
+def is_vector(
+    expr: Expr, vectors: Collection[str], known: Mapping[Expr, bool] | None = None
+) -> bool:
+    """Whether ``expr`` is vector-valued, given the names of the vector signals.
+
+    Args:
+        expr: an expression.
+        vectors: the signals used as vectors (see :func:`vector_signals`).
+        known: answers already found for sub-expressions (a compiler's, children first); the
+            others are walked.
+    """
+    if isinstance(expr, Signal):
+        return expr.name in vectors
+    if is_scalarising(expr) or isinstance(expr, Constant):
+        return False
+    done = {} if known is None else known
+    return any(
+        done[child] if child in done else is_vector(child, vectors, done)
+        for child in expr._child_nodes()
+        if isinstance(child, Expr)
+    )
 
 
 def looks_back(formula: Formula) -> bool:

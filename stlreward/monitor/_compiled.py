@@ -26,9 +26,10 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from stlreward.logic import BinOp, Constant, Expr, Function, Neg, Signal
-from stlreward.monitor._graph import (
-    Graph,
-    NotFinite,
+from stlreward.monitor._expressions import NotFinite
+from stlreward.monitor._graph import Graph
+from stlreward.monitor._kernels import _same, _same_value, _scalar_implication
+from stlreward.monitor._nodes import (
     _Binary,
     _Constant,
     _Delay,
@@ -39,7 +40,6 @@ from stlreward.monitor._graph import (
     _Previous,
     _Unary,
 )
-from stlreward.monitor._kernels import _same, _same_value, _scalar_implication
 
 __all__ = ["Compiled"]
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from stlreward.errors import SemanticsError
 from stlreward.semantics import AGM, Algebra, Cumulative, Filtering, Smooth
-from stlreward.semantics.algebra import CLASSICAL
+from stlreward.semantics.algebra import CLASSICAL, inherits
 
 __all__ = ["Kernel", "WindowSpec", "UntilSpec"]
 
@@ -83,10 +83,6 @@ def _method(algebra: Algebra, name: str) -> Any:
     return getattr(type(algebra), name)
 
 
-def _inherits(algebra: Algebra, name: str) -> bool:
-    return _method(algebra, name) is getattr(Algebra, name)
-
-
 class Kernel:
     """The operations of ``algebra`` on values of one form (floats, or arrays of ``size``).
 
@@ -118,14 +114,14 @@ class Kernel:
         else:
             self.oplus = alg.oplus
             self.otimes = alg.otimes
-            self.negation = alg.negate if _inherits(alg, "negation") else alg.negation
-            self.conjunction = alg.otimes if _inherits(alg, "conjunction") else alg.conjunction
-            self.disjunction = alg.oplus if _inherits(alg, "disjunction") else alg.disjunction
+            self.negation = alg.negate if inherits(alg, "negation") else alg.negation
+            self.conjunction = alg.otimes if inherits(alg, "conjunction") else alg.conjunction
+            self.disjunction = alg.oplus if inherits(alg, "disjunction") else alg.disjunction
             self.implication = alg.implication
             self.equivalence = alg.equivalence
             self.exclusive_or = alg.exclusive_or
         for name in ("next", "previous", "rise", "fall", "historically", "once", "since"):
-            if not _inherits(alg, name):
+            if not inherits(alg, name):
                 raise SemanticsError(
                     f"the monitor cannot stream the semantics {alg.name!r}: it overrides "
                     f"{name}, whose streaming form the monitor cannot know; keep the base "

@@ -26,7 +26,8 @@ from stlreward.errors import (
 )
 from stlreward.logic import Formula
 from stlreward.monitor._compiled import Compiled, compilable
-from stlreward.monitor._graph import Graph, NotFinite, build
+from stlreward.monitor._expressions import NotFinite
+from stlreward.monitor._graph import Graph, build
 from stlreward.monitor._kernels import _CLASSICAL_TYPE, Kernel
 from stlreward.semantics import Algebra, compile_formula
 

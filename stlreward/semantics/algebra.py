@@ -60,6 +60,7 @@ __all__ = [
     "Smooth",
     "CLASSICAL",
     "FILTERING",
+    "inherits",
 ]
 
 BinaryOp = Callable[[Array, Array], Array]
@@ -220,6 +221,15 @@ class Algebra:
     def readout(self, value: Array) -> Array:
         """The plan's output from the value the root formula computed (default: that value)."""
         return value
+
+
+def inherits(algebra: Algebra, method: str) -> bool:
+    """Whether ``algebra`` keeps the base :class:`Algebra`'s ``method``.
+
+    The compilers then call the primitive it is made of (⊕, ⊗, a window kernel) directly: one
+    Python frame less per node, which is most of the cost on short partial signals.
+    """
+    return getattr(type(algebra), method) is getattr(Algebra, method)
 
 
 class _Checked:

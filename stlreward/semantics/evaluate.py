@@ -63,8 +63,9 @@ from stlreward.logic import (
 from stlreward.logic.ast import Node
 from stlreward.logic.traversal import (
     children,
+    dispatch,
     horizon,
-    is_scalarising,
+    is_vector,
     looks_back,
     signals,
     vector_signals,
@@ -72,7 +73,7 @@ from stlreward.logic.traversal import (
 )
 from stlreward.semantics._inputs import prepare_signals
 from stlreward.semantics._windows import reverse_time, sliding_reduce
-from stlreward.semantics.algebra import Algebra
+from stlreward.semantics.algebra import Algebra, inherits
 from stlreward.semantics.named import resolve_semantics
 
 __all__ = ["Plan", "compile_formula", "robustness"]
@@ -241,7 +242,7 @@ class _Compiler:
             self.registers[constant] = len(self.registers) + 1
             self.constants.append(constant.value)
         self.compile_all()
-        if not _inherits(self.algebra, "readout"):  # e.g. AGM: a value pair read out at the end
+        if not inherits(self.algebra, "readout"):  # e.g. AGM: a value pair read out at the end
             readout, root = self.algebra.readout, self.registers[self.formula]
             self.steps.append(lambda r: readout(r[root]))
         return Plan(
@@ -279,69 +280,15 @@ class _Compiler:
                 continue
             stack.pop()
             if isinstance(node, Expr):
-                self.vector_nodes[node] = _is_vector(node, self.vectors, self.vector_nodes)
-                self.emit(node, self.expr_step(node))
+                self.vector_nodes[node] = is_vector(node, self.vectors, self.vector_nodes)
+                self.emit(node, dispatch(node, self))
             else:
                 assert isinstance(node, Formula)
                 self.horizons[node] = horizon(node, self.dt, self.horizons)
-                self.emit(node, self.formula_step(node))
+                self.emit(node, dispatch(node, self))
 
-    # -- formulas ------------------------------------------------------------------------------
-    def formula_step(self, node: Formula) -> Step:
-        alg, reg = self.algebra, self.registers
-        if isinstance(node, Predicate):
-            return self.predicate_step(node)
-        if isinstance(node, Truth):
-            value = alg.top if node.value else alg.bottom
-            return lambda r: np.full(r[0], value)
-        if isinstance(node, Not | Rise | Fall | Next | Previous):
-            return self.unary_step(node, reg[node.arg])
-        if isinstance(node, And | Or | Implies | Iff | Xor):
-            a, b = reg[node.left], reg[node.right]
-            op = _connective(alg, type(node))
-            return lambda r: op(r[a], r[b])
-        if isinstance(node, Always | Eventually | Historically | Once):
-            return self.window_step(node, reg[node.arg])
-        if isinstance(node, Until | Since):
-            a, b = reg[node.left], reg[node.right]
-            lo, hi = _steps_of(node.interval, self.dt, node)
-            binary = alg.until if isinstance(node, Until) else alg.since
-            return lambda r: binary(r[a], r[b], lo, hi)
-        raise FormulaError(f"cannot evaluate {type(node).__name__} node {node}")
-
-    def unary_step(self, node: Not | Rise | Fall | Next | Previous, a: int) -> Step:
-        alg = self.algebra
-        if isinstance(node, Not):
-            negation = alg.negate if _inherits(alg, "negation") else alg.negation
-            return lambda r: negation(r[a])
-        if isinstance(node, Rise | Fall):
-            edge = alg.rise if isinstance(node, Rise) else alg.fall
-            return lambda r: edge(r[a])
-        step = alg.next if isinstance(node, Next) else alg.previous
-        strong = node.strong
-        return lambda r: step(r[a], strong)
-
-    def window_step(self, node: Always | Eventually | Historically | Once, a: int) -> Step:
-        alg = self.algebra
-        lo, hi = _steps_of(node.interval, self.dt, node)
-        future = "always" if isinstance(node, Always | Historically) else "eventually"
-        name = {
-            Always: "always",
-            Eventually: "eventually",
-            Historically: "historically",
-            Once: "once",
-        }[type(node)]
-        op, identity = (alg.otimes, alg.top) if future == "always" else (alg.oplus, alg.bottom)
-        if _inherits(alg, name) and _inherits(alg, future) and isinstance(op, np.ufunc):
-            if node.past:
-                return lambda r: reverse_time(
-                    sliding_reduce(op, reverse_time(r[a]), lo, hi, identity)
-                )
-            return lambda r: sliding_reduce(op, r[a], lo, hi, identity)
-        window = getattr(alg, name)
-        return lambda r: window(r[a], lo, hi)
-
-    def predicate_step(self, node: Predicate) -> Step:
+    # -- formulas: one step each, reading the registers of its operands -----------------------
+    def visit_predicate(self, node: Predicate) -> Step:
         left, right = self.registers[node.left], self.registers[node.right]
         # margin = r[a] - r[b]: positive where the predicate holds
         a, b = (right, left) if node.op in ("<", "<=") else (left, right)
@@ -356,23 +303,108 @@ class _Compiler:
             return lambda r: r[a] - r[b]
         return lambda r: predicate(r[a] - r[b], strict)
 
+    def visit_truth(self, node: Truth) -> Step:
+        value = self.algebra.top if node.value else self.algebra.bottom
+        return lambda r: np.full(r[0], value)
+
+    def visit_not(self, node: Not) -> Step:
+        alg = self.algebra
+        return self.unary(node, alg.negate if inherits(alg, "negation") else alg.negation)
+
+    def visit_rise(self, node: Rise) -> Step:
+        return self.unary(node, self.algebra.rise)
+
+    def visit_fall(self, node: Fall) -> Step:
+        return self.unary(node, self.algebra.fall)
+
+    def visit_next(self, node: Next) -> Step:
+        a, step, strong = self.registers[node.arg], self.algebra.next, node.strong
+        return lambda r: step(r[a], strong)
+
+    def visit_previous(self, node: Previous) -> Step:
+        a, step, strong = self.registers[node.arg], self.algebra.previous, node.strong
+        return lambda r: step(r[a], strong)
+
+    def visit_and(self, node: And) -> Step:
+        alg = self.algebra
+        return self.binary(node, alg.otimes if inherits(alg, "conjunction") else alg.conjunction)
+
+    def visit_or(self, node: Or) -> Step:
+        alg = self.algebra
+        return self.binary(node, alg.oplus if inherits(alg, "disjunction") else alg.disjunction)
+
+    def visit_implies(self, node: Implies) -> Step:
+        return self.binary(node, self.algebra.implication)
+
+    def visit_iff(self, node: Iff) -> Step:
+        return self.binary(node, self.algebra.equivalence)
+
+    def visit_xor(self, node: Xor) -> Step:
+        return self.binary(node, self.algebra.exclusive_or)
+
+    def visit_always(self, node: Always) -> Step:
+        return self.window(node, "always", conjunctive=True)
+
+    def visit_eventually(self, node: Eventually) -> Step:
+        return self.window(node, "eventually", conjunctive=False)
+
+    def visit_historically(self, node: Historically) -> Step:
+        return self.window(node, "historically", conjunctive=True)
+
+    def visit_once(self, node: Once) -> Step:
+        return self.window(node, "once", conjunctive=False)
+
+    def visit_until(self, node: Until) -> Step:
+        return self.interval_binary(node, self.algebra.until)
+
+    def visit_since(self, node: Since) -> Step:
+        return self.interval_binary(node, self.algebra.since)
+
+    def unary(self, node: Not | Rise | Fall, op: Callable[[Any], Any]) -> Step:
+        a = self.registers[node.arg]
+        return lambda r: op(r[a])
+
+    def binary(self, node: And | Or | Implies | Iff | Xor, op: Callable[[Any, Any], Any]) -> Step:
+        a, b = self.registers[node.left], self.registers[node.right]
+        return lambda r: op(r[a], r[b])
+
+    def interval_binary(self, node: Until | Since, op: Callable[..., Any]) -> Step:
+        a, b = self.registers[node.left], self.registers[node.right]
+        lo, hi = _steps_of(node.interval, self.dt, node)
+        return lambda r: op(r[a], r[b], lo, hi)
+
+    def window(
+        self, node: Always | Eventually | Historically | Once, name: str, conjunctive: bool
+    ) -> Step:
+        """G, F, H or O (``name``): a sliding ⊗ (``conjunctive``) or ⊕ over the window."""
+        alg, a = self.algebra, self.registers[node.arg]
+        lo, hi = _steps_of(node.interval, self.dt, node)
+        future = "always" if conjunctive else "eventually"
+        op, identity = (alg.otimes, alg.top) if conjunctive else (alg.oplus, alg.bottom)
+        if inherits(alg, name) and inherits(alg, future) and isinstance(op, np.ufunc):
+            if node.past:
+                return lambda r: reverse_time(
+                    sliding_reduce(op, reverse_time(r[a]), lo, hi, identity)
+                )
+            return lambda r: sliding_reduce(op, r[a], lo, hi, identity)
+        window = getattr(alg, name)
+        return lambda r: window(r[a], lo, hi)
+
     # -- expressions ---------------------------------------------------------------------------
     def is_vector(self, node: Expr) -> bool:
-        return _is_vector(node, self.vectors, self.vector_nodes)
+        return is_vector(node, self.vectors, self.vector_nodes)
 
-    def expr_step(self, node: Expr) -> Step:
-        if isinstance(node, Neg):
-            a = self.registers[node.arg]
-            return lambda r: np.negative(r[a])
-        if isinstance(node, BinOp):
-            return self.binop_step(node)
-        if isinstance(node, Function):
-            return self.function_step(node)
-        if isinstance(node, Component):
-            return self.component_step(node)
-        raise FormulaError(f"cannot evaluate {type(node).__name__} node {node}")
+    def visit_signal(self, node: Signal) -> Step:
+        raise AssertionError(f"{node}: plan() puts every signal in a register before the steps")
 
-    def binop_step(self, node: BinOp) -> Step:
+    def visit_constant(self, node: Constant) -> Step:
+        raise AssertionError(f"{node}: plan() puts every constant in a register before the steps")
+
+    def visit_neg(self, node: Neg) -> Step:
+        a = self.registers[node.arg]
+        return lambda r: np.negative(r[a])
+
+    def visit_binop(self, node: BinOp) -> Step:
         a, b = self.registers[node.left], self.registers[node.right]
         # float_power rounds as C's pow (and so rtamt's math.pow); np.power's SIMD loop can
         # differ in the last bit.
@@ -401,7 +433,7 @@ class _Compiler:
 
         return step
 
-    def function_step(self, node: Function) -> Step:
+    def visit_function(self, node: Function) -> Step:
         a = self.registers[node.arg]
         if node.name == "norm":
             if not self.is_vector(node.arg):
@@ -422,7 +454,7 @@ class _Compiler:
 
         return step
 
-    def component_step(self, node: Component) -> Step:
+    def visit_component(self, node: Component) -> Step:
         if not self.is_vector(node.arg):
             raise FormulaError(
                 f"'{node}' takes a component of '{node.arg}', which is not a vector expression"
@@ -439,25 +471,6 @@ class _Compiler:
             return vector[..., index]
 
         return step
-
-
-# Devirtualisation: where an algebra keeps the base implementation of an operator, its plan
-# calls the primitive (⊕, ⊗, the window kernel) directly. One Python frame less per node
-# matters on short partial signals, where per-call overhead is most of the cost.
-def _inherits(algebra: Algebra, method: str) -> bool:
-    return getattr(type(algebra), method) is getattr(Algebra, method)
-
-
-def _connective(algebra: Algebra, node_type: type) -> Callable[[Any, Any], Any]:
-    if node_type is And:
-        return algebra.otimes if _inherits(algebra, "conjunction") else algebra.conjunction
-    if node_type is Or:
-        return algebra.oplus if _inherits(algebra, "disjunction") else algebra.disjunction
-    if node_type is Iff:
-        return algebra.equivalence
-    if node_type is Xor:
-        return algebra.exclusive_or
-    return algebra.implication
 
 
 def _equality_margin(left: Any, right: Any) -> Any:
@@ -482,17 +495,4 @@ def _check_finite(values: Any, node: Expr, vector: bool) -> None:
     raise SignalValueError(
         f"'{node}' is not a finite number at step {step} (division by zero, overflow, or "
         "a value outside the function's domain)"
-    )
-
-
-def _is_vector(expr: Expr, vectors: frozenset[str], known: Mapping[Expr, bool]) -> bool:
-    """Whether ``expr`` is vector-valued; its sub-expressions' answers are in ``known``."""
-    if isinstance(expr, Signal):
-        return expr.name in vectors
-    if is_scalarising(expr) or isinstance(expr, Constant):
-        return False
-    return any(
-        _is_vector(child, vectors, known) if isinstance(child, Signal | Constant) else known[child]
-        for child in children(expr)
-        if isinstance(child, Expr)
     )

@@ -43,8 +43,8 @@ from numpy.typing import ArrayLike, NDArray
 from stlreward.errors import FormulaError, STLError
 from stlreward.logic import And, Formula, Or, parse
 from stlreward.logic.traversal import walk
-from stlreward.semantics.algebra import Algebra
-from stlreward.semantics.evaluate import Plan, _inherits, compile_formula
+from stlreward.semantics.algebra import Algebra, inherits
+from stlreward.semantics.evaluate import Plan, compile_formula
 
 __all__ = ["Explanation", "Path", "explain"]
 
@@ -102,7 +102,7 @@ class Explanation:
         self._registers = registers
         # Semantics whose values are not one number per step (cumulative's pairs) read each
         # value out as the plan reads out its root.
-        self._readout = None if _inherits(plan.algebra, "readout") else plan.algebra.readout
+        self._readout = None if inherits(plan.algebra, "readout") else plan.algebra.readout
         self._cache: dict[int, Array] = {}
 
     @property
