@@ -16,11 +16,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
+from gymnasium.vector import VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from stlreward.envs.wrappers._features import Feature, observation_layout, rows
+from stlreward.envs.wrappers._features import (
+    Feature,
+    observation_layout,
+    reset_mask,
+    rows,
+    same_step_autoreset,
+)
 from stlreward.errors import EnvError
 
 
@@ -85,16 +91,13 @@ class VectorFeatureObservation(VectorWrapper):
 
     def __init__(self, env: VectorEnv, feature: Feature) -> None:
         super().__init__(env)
-        mode = env.metadata.get("autoreset_mode")
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise EnvError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+        self._same_step = same_step_autoreset(env)
         self.feature = feature
         feature.bind(self.num_envs)
         self.single_observation_space, self.observation_layout = _widened(
             env.single_observation_space, feature, observation_layout(env)
         )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._same_step = mode == AutoresetMode.SAME_STEP
         self._restarting = np.zeros(self.num_envs, dtype=np.bool_)
 
     def reset(
@@ -105,9 +108,7 @@ class VectorFeatureObservation(VectorWrapper):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset the sub-envs (all, or ``options["reset_mask"]``) and their features."""
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
-        mask = np.ones(self.num_envs, dtype=np.bool_)
-        if options is not None and "reset_mask" in options:
-            mask = np.asarray(options["reset_mask"], dtype=np.bool_)
+        mask = reset_mask(options, self.num_envs)
         self.feature.start(mask)
         self._restarting[mask] = False
         return _appended(obs, self.feature.values(rows(info))), info

@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from stlreward.envs._checks import positive_number
@@ -88,6 +89,27 @@ def quadrotor_under(env: Any, wrapper: str) -> QuadrotorEnv | QuadrotorVectorEnv
             f"quadrotor's state), got {env!r}"
         )
     return inner
+
+
+def same_step_autoreset(env: Any) -> bool:
+    """Whether the vector env ``env`` autoresets in an episode's last step (``SAME_STEP``)
+    rather than in the step after it (``NEXT_STEP``).
+
+    Raises:
+        EnvError: for another autoreset mode: the vector wrappers support those two.
+    """
+    mode = env.metadata.get("autoreset_mode")
+    if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise EnvError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+    return bool(mode == AutoresetMode.SAME_STEP)
+
+
+def reset_mask(options: Mapping[str, Any] | None, num_envs: int) -> NDArray[np.bool_]:
+    """The sub-envs a vector env's ``reset(options=options)`` resets: those of
+    ``options["reset_mask"]``, or all."""
+    if options is not None and "reset_mask" in options:
+        return np.asarray(options["reset_mask"], dtype=np.bool_)
+    return np.ones(num_envs, dtype=np.bool_)
 
 
 def check_frame(frame: Any, wrapper: str) -> Frame:

@@ -17,12 +17,13 @@ from stlreward.errors import EnvError
 __all__ = ["TerminalReward", "TerminateOutsideRegion"]
 
 
-def region_bounds(max_distance: Any, max_speed: Any) -> tuple[float, float]:
-    """The bounds as floats, ``inf`` for None.
+def region_bounds(env: Any, max_distance: Any, max_speed: Any) -> tuple[float, float]:
+    """The bounds as floats, ``inf`` for None: the checks of both
+    :class:`TerminateOutsideRegion` wrappers.
 
     Raises:
-        EnvError: for a bound that is not None or a positive finite number, or neither bound
-            given.
+        EnvError: for a bound that is not None or a positive finite number, neither bound
+            given, or no quadrotor env under ``env``.
     """
     if max_distance is None and max_speed is None:
         raise EnvError("TerminateOutsideRegion needs max_distance, max_speed or both")
@@ -37,6 +38,7 @@ def region_bounds(max_distance: Any, max_speed: Any) -> tuple[float, float]:
                 f"TerminateOutsideRegion: {name} must be a positive finite number or None, "
                 f"got {bound!r}"
             )
+    quadrotor_under(env, "TerminateOutsideRegion")
     return bounds[0], bounds[1]
 
 
@@ -91,8 +93,7 @@ class TerminateOutsideRegion(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any
         max_distance: float | None = None,
         max_speed: float | None = None,
     ) -> None:
-        self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
-        quadrotor_under(env, "TerminateOutsideRegion")
+        self.max_distance, self.max_speed = region_bounds(env, max_distance, max_speed)
         super().__init__(env)
 
     def step(

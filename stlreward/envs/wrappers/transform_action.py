@@ -3,7 +3,7 @@ each, with the same name, is in :mod:`stlreward.envs.wrappers.vector`."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -16,6 +16,8 @@ from stlreward.errors import EnvError
 
 __all__ = ["HoverCentredAction", "hover_centred_action"]
 
+Q = TypeVar("Q")
+
 
 def check_scale(scale: Any) -> float:
     """``scale`` as a float if it is a number in (0, 1].
@@ -26,6 +28,22 @@ def check_scale(scale: Any) -> float:
     if not (is_number(scale) and 0 < scale <= 1):  # NaN fails the comparison
         raise EnvError(f"HoverCentredAction: scale must be in (0, 1], got {scale!r}")
     return float(scale)
+
+
+def hover_centred_arguments(env: Any, scale: Any, quadrotor: type[Q]) -> tuple[Q, float]:
+    """``env`` and ``scale`` (as a float) if ``env`` is a ``quadrotor`` itself
+    (:class:`QuadrotorEnv` or :class:`~stlreward.envs.QuadrotorVectorEnv`) and ``scale`` a
+    number in (0, 1]: the checks of both :class:`HoverCentredAction` wrappers.
+
+    Raises:
+        EnvError: otherwise.
+    """
+    if not isinstance(env, quadrotor):
+        raise EnvError(
+            f"HoverCentredAction wraps a {quadrotor.__name__} itself, got {env!r}: put the "
+            "other wrappers around it"
+        )
+    return env, check_scale(scale)
 
 
 def hover_rotor_speeds(
@@ -93,14 +111,8 @@ class HoverCentredAction(gym.Wrapper[NDArray[Any], NDArray[Any], NDArray[Any], N
     """
 
     def __init__(self, env: gym.Env[NDArray[Any], NDArray[Any]], scale: float) -> None:
-        if not isinstance(env, QuadrotorEnv):
-            raise EnvError(
-                f"HoverCentredAction wraps a QuadrotorEnv itself, got {env!r}: put the "
-                "other wrappers around it"
-            )
+        self._quadrotor, self.scale = hover_centred_arguments(env, scale, QuadrotorEnv)
         super().__init__(env)
-        self.scale = check_scale(scale)
-        self._quadrotor = env
 
     def step(
         self, action: NDArray[Any]

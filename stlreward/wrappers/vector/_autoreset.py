@@ -3,7 +3,7 @@ of Gymnasium's autoreset modes."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -11,7 +11,14 @@ from numpy.typing import NDArray
 
 from stlreward.errors import EnvError
 
-__all__ = ["Autoreset"]
+__all__ = ["Autoreset", "Episodes"]
+
+
+class Episodes(Protocol):
+    """What a vector wrapper keeps per sub-env episode (its rewards, its spec's readings)."""
+
+    def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
+        """Start new episodes (every sub-env where ``mask`` is None)."""
 
 
 class Autoreset:
@@ -31,9 +38,15 @@ class Autoreset:
         self.num_envs = env.num_envs
         self.resetting = np.zeros(self.num_envs, dtype=bool)
 
-    def reset(self) -> None:
-        """The env was reset as a whole."""
-        self.resetting = np.zeros(self.num_envs, dtype=bool)
+    def reset(self, options: dict[str, Any] | None, episodes: Episodes) -> None:
+        """The env is about to be reset with ``options``: start the episodes of the sub-envs it
+        resets (all, or those of ``options["reset_mask"]``) in ``episodes`` and here."""
+        mask = reset_mask(options, self.num_envs)
+        if mask is None:
+            episodes.reset()
+            self.resetting = np.zeros(self.num_envs, dtype=bool)
+        else:
+            episodes.reset(mask)
 
     def step(
         self, obs: Any, terminated: Any, truncated: Any, info: dict[str, Any]

@@ -11,7 +11,7 @@ from stlreward.logic import Formula
 from stlreward.semantics import Algebra
 from stlreward.shaping import SignalMap, SignalSource
 from stlreward.wrappers._core import Readings
-from stlreward.wrappers.vector._autoreset import Autoreset, reset_mask
+from stlreward.wrappers.vector._autoreset import Autoreset
 
 __all__ = ["STLInfo"]
 
@@ -56,12 +56,7 @@ class STLInfo(VectorWrapper):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """Reset the envs (or those in ``options["reset_mask"]``) and their specs' episodes."""
-        mask = reset_mask(options, self.num_envs)
-        if mask is None:
-            self.readings.reset()
-            self.autoreset.reset()
-        else:
-            self.readings.reset(mask)
+        self.autoreset.reset(options, self.readings)
         return self.env.reset(seed=seed, options=options)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:

@@ -13,7 +13,7 @@ from stlreward.logic import Formula
 from stlreward.semantics import Algebra
 from stlreward.shaping import CausalShaper, SignalMap, SignalSource
 from stlreward.wrappers._core import StepRewards
-from stlreward.wrappers.vector._autoreset import Autoreset, reset_mask
+from stlreward.wrappers.vector._autoreset import Autoreset
 
 __all__ = ["STLReward"]
 
@@ -60,12 +60,7 @@ class STLReward(VectorWrapper):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """Reset the envs (or those in ``options["reset_mask"]``) and their rewards' episodes."""
-        mask = reset_mask(options, self.num_envs)
-        if mask is None:
-            self.rewards.reset()
-            self.autoreset.reset()
-        else:
-            self.rewards.reset(mask)
+        self.autoreset.reset(options, self.rewards)
         return self.env.reset(seed=seed, options=options)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:

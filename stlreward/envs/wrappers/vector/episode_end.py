@@ -6,12 +6,16 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
+from gymnasium.vector import VectorEnv, VectorWrapper
 from numpy.typing import NDArray
 
-from stlreward.envs.wrappers._features import outside_region, quadrotor_under, rows
+from stlreward.envs.wrappers._features import (
+    outside_region,
+    reset_mask,
+    rows,
+    same_step_autoreset,
+)
 from stlreward.envs.wrappers.episode_end import check_reward, region_bounds
-from stlreward.errors import EnvError
 
 __all__ = ["TerminalReward", "TerminateOutsideRegion"]
 
@@ -58,13 +62,9 @@ class TerminateOutsideRegion(VectorWrapper):
     def __init__(
         self, env: VectorEnv, max_distance: float | None = None, max_speed: float | None = None
     ) -> None:
-        self.max_distance, self.max_speed = region_bounds(max_distance, max_speed)
-        quadrotor_under(env, "TerminateOutsideRegion")
+        self.max_distance, self.max_speed = region_bounds(env, max_distance, max_speed)
         super().__init__(env)
-        mode = env.metadata.get("autoreset_mode")
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise EnvError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
-        self._same_step = mode == AutoresetMode.SAME_STEP
+        self._same_step = same_step_autoreset(env)
         self._ended = np.zeros(self.num_envs, dtype=np.bool_)  # by this wrapper, NEXT_STEP
         self._done = np.zeros(self.num_envs, dtype=np.bool_)  # last step's ends, NEXT_STEP
 
@@ -76,9 +76,7 @@ class TerminateOutsideRegion(VectorWrapper):
     ) -> tuple[NDArray[Any], dict[str, Any]]:
         """Reset the sub-envs (all, or ``options["reset_mask"]``)."""
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
-        mask = np.ones(self.num_envs, dtype=np.bool_)
-        if options is not None and "reset_mask" in options:
-            mask = np.asarray(options["reset_mask"], dtype=np.bool_)
+        mask = reset_mask(options, self.num_envs)
         self._ended[mask] = False
         self._done[mask] = False
         return obs, info

@@ -10,8 +10,7 @@ from numpy.typing import NDArray
 
 from stlreward.envs._checks import finite_array
 from stlreward.envs.quadrotor_v0 import QuadrotorVectorEnv
-from stlreward.envs.wrappers.transform_action import check_scale, hover_rotor_speeds
-from stlreward.errors import EnvError
+from stlreward.envs.wrappers.transform_action import hover_centred_arguments, hover_rotor_speeds
 
 __all__ = ["HoverCentredAction"]
 
@@ -35,14 +34,8 @@ class HoverCentredAction(VectorWrapper):
     """
 
     def __init__(self, env: VectorEnv, scale: float) -> None:
-        if not isinstance(env, QuadrotorVectorEnv):
-            raise EnvError(
-                f"HoverCentredAction wraps a QuadrotorVectorEnv itself, got {env!r}: put the "
-                "other wrappers around it"
-            )
+        self._quadrotors, self.scale = hover_centred_arguments(env, scale, QuadrotorVectorEnv)
         super().__init__(env)
-        self.scale = check_scale(scale)
-        self._quadrotors = env
 
     def step(
         self, actions: NDArray[Any]
