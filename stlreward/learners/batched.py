@@ -6,9 +6,10 @@ batched matrix product runs every agent's forward pass and one ``backward`` of t
 agents' losses gives each agent exactly the gradient of its own loss (the sum's derivative with
 respect to each term is 1, so a NaN in one agent's loss never reaches another's gradient).
 Adam is elementwise, so one optimizer over stacked parameters is S independent Adams that share
-a step count — which lock-step training gives them anyway. Gradient-norm clipping is the one
-step that is not elementwise: :func:`clip_grad_norm_per_agent` clips each agent by its own norm,
-never across agents.
+a step count — which lock-step training gives them anyway; :class:`BatchedAdam` keeps one step
+count per agent, so that a step can leave some agents out (as PPO's ``target_kl`` does).
+Gradient-norm clipping is the one step that is not elementwise: :func:`clip_grad_norm_per_agent`
+clips each agent by its own norm, never across agents.
 
 We write the stacked MLP by hand rather than with ``torch.func.stack_module_state`` + ``vmap``
 because batched products over ``(S, in, out)`` weights are the same arithmetic without functorch's
@@ -38,10 +39,12 @@ from stlreward.errors import STLError
 
 __all__ = [
     "AgentStreams",
+    "BatchedAdam",
     "BatchedMLP",
     "LearnerError",
     "clip_grad_norm_per_agent",
     "denormals_flushed",
+    "derived_seeds",
 ]
 
 
@@ -279,6 +282,11 @@ def sub_env_seeds(seed: int, n_envs: int, scheme: EnvSeeding = "independent") ->
     return [int(child.generate_state(1, np.uint64)[0]) | 1 << 63 for child in children]
 
 
+def derived_seeds(seed: int, count: int) -> list[int]:
+    """``count`` independent seeds from one (networks, noise, minibatch order, ...)."""
+    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
+
+
 class AgentStreams:
     """Independent random numbers for S agents, drawn in chunks.
 
@@ -335,3 +343,69 @@ class AgentStreams:
             pool, start = np.concatenate([pool[:, start:], fresh], axis=1), 0
         self._pools[kind] = (pool, start + count)
         return pool[:, start : start + count]
+
+
+class BatchedAdam:
+    """``torch.optim.Adam`` for parameters stacked on a first axis of S agents, agent by agent.
+
+    The same arithmetic as torch's Adam (single-tensor path) with one step count per agent, so
+    that :meth:`step` can leave some agents out (an agent stopped by ``target_kl`` keeps its
+    parameters, moments and step count, as if it had not been asked).
+
+    Args:
+        parameters: tensors of shape ``(S, ...)``.
+        lr: step size.
+        betas: moment decay rates.
+        eps: added to the denominator.
+    """
+
+    def __init__(
+        self,
+        parameters: Sequence[torch.nn.Parameter],
+        lr: float,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> None:
+        self.parameters = list(parameters)
+        self.lr, self.betas, self.eps = lr, betas, eps
+        agents = self.parameters[0].shape[0]
+        self.steps = torch.zeros(agents, dtype=torch.float64)
+        self.exp_avg = [torch.zeros_like(p) for p in self.parameters]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.parameters]
+
+    def zero_grad(self) -> None:
+        """Forget the parameters' gradients."""
+        for p in self.parameters:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self, active: torch.Tensor | None = None) -> None:
+        """One Adam step for the ``active`` agents (boolean ``(S,)``; default: all)."""
+        beta1, beta2 = self.betas
+        steps = self.steps + (1 if active is None else active.to(torch.float64))
+        # Per agent, in float64 as torch computes them from its Python-float step count.
+        step_size = (self.lr / (1 - beta1**steps)).to(torch.float32)
+        correction2_sqrt = ((1 - beta2**steps) ** 0.5).to(torch.float32)
+        params: list[torch.Tensor] = [p for p in self.parameters if p.grad is not None]
+        grads = [p.grad for p in params if p.grad is not None]
+        index = [i for i, p in enumerate(self.parameters) if p.grad is not None]
+        exp_avg, exp_avg_sq = [self.exp_avg[i] for i in index], [self.exp_avg_sq[i] for i in index]
+        frozen = None if active is None else [t.clone() for t in (*params, *exp_avg, *exp_avg_sq)]
+        # torch's Adam, one fused call per operation over all parameters (Python overhead,
+        # not arithmetic, is the cost of networks this small).
+        shapes = [(-1,) + (1,) * (p.dim() - 1) for p in params]
+        torch._foreach_lerp_(exp_avg, grads, 1 - beta1)
+        torch._foreach_mul_(exp_avg_sq, beta2)
+        torch._foreach_addcmul_(exp_avg_sq, grads, grads, value=1 - beta2)
+        denom = torch._foreach_sqrt(exp_avg_sq)
+        torch._foreach_div_(denom, [correction2_sqrt.view(shape) for shape in shapes])
+        torch._foreach_add_(denom, self.eps)
+        update = list(torch._foreach_div(exp_avg, denom))
+        torch._foreach_mul_(update, [step_size.view(shape) for shape in shapes])
+        torch._foreach_sub_(params, update)
+        if active is not None and frozen is not None:  # the others keep what they had
+            for tensor, old, shape in zip(
+                (*params, *exp_avg, *exp_avg_sq), frozen, shapes * 3, strict=True
+            ):
+                tensor.copy_(torch.where(active.view(shape), tensor, old))
+        self.steps = steps
