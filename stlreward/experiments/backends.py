@@ -41,7 +41,7 @@ import tempfile
 import threading
 import time
 import traceback
-from collections.abc import Generator, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -68,6 +68,11 @@ __all__ = [
     "limit_threads",
     "one_torch_thread",
 ]
+
+Runs = Generator[tuple[RunSpec, Record], None, None]
+"""Each run's spec and record, as the run ends."""
+Function = str | RunFunction | BatchFunction
+"""A run function, or its ``"module:name"``."""
 
 
 def _watch_parent(parent: int) -> None:
@@ -113,7 +118,7 @@ def _worker_init(parent: int) -> None:
 
 
 def attempt_runs(
-    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], run_dirs: Sequence[Path]
+    function: Function, specs: Sequence[RunSpec], run_dirs: Sequence[Path]
 ) -> list[Record]:
     """Run a batch of specs (one unless ``function`` is :func:`in_batches`), each in its folder;
     return their records and write no record file.
@@ -143,9 +148,7 @@ def attempt_runs(
     ]
 
 
-def _execute(
-    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], directories: list[str]
-) -> list[Record]:
+def _execute(function: Function, specs: Sequence[RunSpec], directories: list[str]) -> list[Record]:
     """Run a batch of specs in their folders; write each result.json (or failed.json)."""
     run_dirs = [Path(directory) for directory in directories]
     records = attempt_runs(function, specs, run_dirs)
@@ -159,25 +162,54 @@ class Backend(abc.ABC):
 
     :func:`run_all` decides which runs to do and creates their empty folders; a backend runs
     them and leaves each folder as a finished (``result.json``) or failed (``failed.json``) run,
-    writing that record last with :func:`save_record`.
+    writing that record last with :func:`save_record`. A backend says how many batches it runs
+    at once (:meth:`parallel`) and runs the batches (:meth:`run_batches`); :meth:`execute` forms
+    the batches (:func:`~stlreward.experiments.batches.group_runs`) for every backend alike.
     """
 
     def __str__(self) -> str:
         return type(self).__name__
 
-    @abc.abstractmethod
-    def execute(
-        self,
-        function: str | RunFunction | BatchFunction,
-        todo: Sequence[RunSpec],
-        root: Path,
-        log: RunLog,
-    ) -> Generator[tuple[RunSpec, Record], None, None]:
+    def execute(self, function: Function, todo: Sequence[RunSpec], root: Path, log: RunLog) -> Runs:
         """Run every spec of ``todo`` in ``root/<run_id>``; yield each spec and record as it ends.
 
         Closing the generator early (Ctrl-C in the driver) stops the runs still going; their
         folders stay unfinished, to be cleared and redone by the next start.
         """
+        batches = group_runs(function, todo, self.parallel(todo))
+        yield from self.run_batches(function, batches, root, log)
+
+    def parallel(self, todo: Sequence[RunSpec]) -> int:
+        """How many batches of ``todo`` can run at once (``group_runs``'s ``parallel``)."""
+        return 1
+
+    @abc.abstractmethod
+    def run_batches(
+        self, function: Function, batches: Sequence[Sequence[RunSpec]], root: Path, log: RunLog
+    ) -> Runs:
+        """Run each batch of specs in ``root/<run_id>``; yield each spec and record as it ends
+        (closing the generator stops the runs still going, as :meth:`execute` says)."""
+
+
+def _as_they_end(
+    pending: dict[Any, Sequence[RunSpec]],
+    wait: Callable[[list[Any]], Iterable[Any]],
+    records: Callable[[Any, Sequence[RunSpec]], Sequence[Record]],
+    idle: Callable[[list[RunSpec]], None] = lambda running: None,
+) -> Runs:
+    """The runs of the batches in ``pending`` (a handle of each, to its specs) as they end.
+
+    ``wait`` returns the handles of batches that ended, or none after a while (then ``idle``
+    gets the runs still going); ``records`` gives an ended batch's records. The handles still
+    pending stay in ``pending``, for the caller to stop when the generator is closed early.
+    """
+    while pending:
+        ended = list(wait(list(pending)))
+        for handle in ended:
+            batch = pending.pop(handle)
+            yield from zip(batch, records(handle, batch), strict=True)
+        if not ended:
+            idle([spec for batch in pending.values() for spec in batch])
 
 
 class LocalBackend(Backend):
@@ -193,15 +225,14 @@ class LocalBackend(Backend):
     def __str__(self) -> str:
         return f"{self.workers} worker(s)"
 
-    def execute(
-        self,
-        function: str | RunFunction | BatchFunction,
-        todo: Sequence[RunSpec],
-        root: Path,
-        log: RunLog,
-    ) -> Generator[tuple[RunSpec, Record], None, None]:
-        """Run the specs' batches here (one worker) or in a pool of worker processes."""
-        batches = group_runs(function, todo, self.workers)
+    def parallel(self, todo: Sequence[RunSpec]) -> int:
+        """As many batches as workers."""
+        return self.workers
+
+    def run_batches(
+        self, function: Function, batches: Sequence[Sequence[RunSpec]], root: Path, log: RunLog
+    ) -> Runs:
+        """Run the batches here (one worker) or in a pool of worker processes."""
         folders = [[str(root / spec.run_id) for spec in batch] for batch in batches]
         if self.workers <= 1:
             # One thread, as each pool worker has: torch's default of one per core gave two
@@ -223,16 +254,18 @@ class LocalBackend(Backend):
             initargs=(os.getpid(),),
         )
         try:
-            pending = {
+            pending: dict[Any, Sequence[RunSpec]] = {
                 pool.submit(_execute, function, batch, directories): batch
                 for batch, directories in zip(batches, folders, strict=True)
             }
-            while pending:
-                done, _ = futures.wait(pending, timeout=30.0, return_when=futures.FIRST_COMPLETED)
-                for future in done:
-                    yield from zip(pending.pop(future), future.result(), strict=True)
-                if not done:
-                    log.status(root, [spec for batch in pending.values() for spec in batch])
+            yield from _as_they_end(
+                pending,
+                lambda waiting: futures.wait(
+                    waiting, timeout=30.0, return_when=futures.FIRST_COMPLETED
+                )[0],
+                lambda future, batch: future.result(),
+                lambda running: log.status(root, running),
+            )
         except BaseException:  # Ctrl-C, or the caller stopped early: leave no worker running
             for process in list(getattr(pool, "_processes", {}).values()):
                 process.terminate()
@@ -252,7 +285,7 @@ def _import_ray() -> ModuleType:
 
 
 def _run_task(
-    function: str | RunFunction | BatchFunction, specs: Sequence[RunSpec], threads: int
+    function: Function, specs: Sequence[RunSpec], threads: int
 ) -> list[tuple[Record, dict[str, bytes]]]:
     """The body of a batch's Ray task: per run, the record and the files of its folder by path."""
     limit_threads(threads)
@@ -313,17 +346,17 @@ class RayBackend(Backend):
         where = self.address or "a local instance"
         return f"Ray at {where}, {self.num_cpus:g} CPU(s) per run"
 
-    def execute(
-        self,
-        function: str | RunFunction | BatchFunction,
-        todo: Sequence[RunSpec],
-        root: Path,
-        log: RunLog,
-    ) -> Generator[tuple[RunSpec, Record], None, None]:
+    def parallel(self, todo: Sequence[RunSpec]) -> int:
+        """A batch per arm at least: the cluster's size is not known before it runs."""
+        return len(todo)
+
+    def run_batches(
+        self, function: Function, batches: Sequence[Sequence[RunSpec]], root: Path, log: RunLog
+    ) -> Runs:
         """Submit one task per batch of runs, then write each run's folder as its task returns."""
         ray = self._ray
         started = self._connect()
-        pending: dict[Any, list[RunSpec]] = {}
+        pending: dict[Any, Sequence[RunSpec]] = {}
         try:
             self._check_capacity(log)
             task = ray.remote(_run_task).options(
@@ -333,16 +366,12 @@ class RayBackend(Backend):
                 name="stlreward-run",
             )
             threads = max(1, int(self.num_cpus))
-            pending = {
-                # a batch per arm at least: the cluster's size is not known before it runs
-                task.remote(function, batch, threads): batch
-                for batch in group_runs(function, todo, parallel=len(todo))
-            }
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1, timeout=30.0)
-                for ref in ready:
-                    batch = pending.pop(ref)
-                    yield from zip(batch, self._collect(ref, batch, root), strict=True)
+            pending = {task.remote(function, batch, threads): batch for batch in batches}
+            yield from _as_they_end(
+                pending,
+                lambda waiting: ray.wait(waiting, num_returns=1, timeout=30.0)[0],
+                lambda ref, batch: self._collect(ref, batch, root),
+            )
         except BaseException:  # Ctrl-C, or the caller stopped early: stop the rest
             for ref in pending:
                 ray.cancel(ref, force=True)
