@@ -8,10 +8,11 @@ import os
 import pickle
 import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from stlreward.errors import STLError
 from stlreward.experiments.records import ExperimentError, RunContext, RunSpec, write_json_atomic
 
 __all__ = [
@@ -23,6 +24,29 @@ __all__ = [
 
 CHECKPOINT_FILE = "checkpoint.pkl"
 CHECKPOINT_MARK = "checkpoint.json"
+
+Canonical = Callable[[Mapping[str, Any]], Mapping[str, Any]]
+"""A run's params to their resolved form (a case study's
+:meth:`~stlreward.experiments.registry.CaseStudy.canonical_params`)."""
+
+
+def _same_run(saved: Any, spec: Mapping[str, Any], canonical: Canonical | None) -> bool:
+    """Whether a spec saved with a checkpoint (JSON values) is the run ``spec`` (JSON values).
+
+    With ``canonical``, both params are resolved first, as the runner resolves a finished
+    run's: a setting retired since at its inert value, or added since at its default, is no
+    change; any other difference is, and so are params this version cannot read.
+    """
+    if saved == spec:
+        return True
+    if canonical is None or not isinstance(saved, Mapping) or "params" not in saved:
+        return False
+    try:
+        there = json.loads(json.dumps(canonical(saved["params"])))
+    except STLError:  # a setting removed at a value that did something, or a bad value
+        return False
+    now = json.loads(json.dumps(canonical(spec["params"])))
+    return {**saved, "params": there} == {**spec, "params": now}
 
 
 class BatchCheckpoint:
@@ -40,6 +64,10 @@ class BatchCheckpoint:
         contexts: the batch's runs, in order.
         every_s: :meth:`due` is true once this many seconds passed since the last save (or
             since the checkpoint was made).
+        canonical: resolves a run's params before the saved runs' are compared with the
+            batch's, as :func:`~stlreward.experiments.runner.run_all` resolves a finished
+            run's (its ``canonical``): a checkpoint saved before a setting was retired (at
+            the value that did nothing) or added (at its default) still continues.
 
     Example:
         >>> import tempfile
@@ -52,10 +80,17 @@ class BatchCheckpoint:
         {'step': 10}
     """
 
-    def __init__(self, contexts: Sequence[RunContext], every_s: float = 300.0) -> None:
+    def __init__(
+        self,
+        contexts: Sequence[RunContext],
+        every_s: float = 300.0,
+        *,
+        canonical: Canonical | None = None,
+    ) -> None:
         if not contexts:
             raise ExperimentError("a BatchCheckpoint needs the batch's runs")
         self.contexts, self.every_s = list(contexts), float(every_s)
+        self.canonical = canonical
         self.path = self.contexts[0].dir / CHECKPOINT_FILE
         self._members = [context.spec.to_json() for context in self.contexts]
         self._last = time.monotonic()
@@ -68,13 +103,23 @@ class BatchCheckpoint:
                 saved = pickle.load(handle)
         except FileNotFoundError:
             saved = None
-        if saved is not None and saved["members"] == self._members:
+        if saved is not None and self._saved_by_this_batch(saved["members"]):
             return saved["state"]
         for context in self.contexts:
             if context.dir.exists():
                 shutil.rmtree(context.dir)
             context.dir.mkdir(parents=True)
         return None
+
+    def _saved_by_this_batch(self, members: Any) -> bool:
+        return (
+            isinstance(members, list)
+            and len(members) == len(self._members)
+            and all(
+                _same_run(there, now, self.canonical)
+                for there, now in zip(members, self._members, strict=True)
+            )
+        )
 
     def due(self) -> bool:
         """Whether ``every_s`` seconds have passed since the last save."""
@@ -104,10 +149,12 @@ class BatchCheckpoint:
             partial.unlink(missing_ok=True)
 
 
-def holds_checkpoint(run_dir: Path, spec: RunSpec) -> bool:
-    """Whether an unfinished run's folder belongs to a checkpoint of this very run."""
+def holds_checkpoint(run_dir: Path, spec: RunSpec, canonical: Canonical | None = None) -> bool:
+    """Whether an unfinished run's folder belongs to a checkpoint of this very run (its params
+    resolved by ``canonical`` first, as :class:`BatchCheckpoint` resolves them)."""
     try:
         with open(run_dir / CHECKPOINT_MARK) as handle:
-            return bool(json.load(handle) == spec.to_json())
+            mark = json.load(handle)
     except (FileNotFoundError, json.JSONDecodeError):
         return False
+    return _same_run(mark, spec.to_json(), canonical)

@@ -127,7 +127,7 @@ def _prepare(
                 )
             finished.append(record)
             continue
-        if holds_checkpoint(run_dir, spec):
+        if holds_checkpoint(run_dir, spec, canonical):
             (run_dir / FAILED_FILE).unlink(missing_ok=True)  # its batch continues from there
             resuming += 1
         else:
@@ -163,9 +163,10 @@ def run_all(
         backend: where the runs execute, if not on this machine (e.g. ``RayBackend``).
         quiet: print nothing.
         stream: where progress goes (default standard error).
-        canonical: resolves params before a finished run's are compared with a spec's, so that
-            a setting added to the config since (at its default) does not count as other
-            settings.
+        canonical: resolves params before a finished run's (or a checkpoint's, see
+            :func:`~stlreward.experiments.checkpoint.holds_checkpoint`) are compared with a
+            spec's, so that a setting added to the config since (at its default) or retired
+            since (at its inert value) does not count as other settings.
 
     Returns:
         One record per finished run (``spec``, ``result``, ``elapsed_s``); failed runs are left
