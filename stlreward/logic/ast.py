@@ -11,13 +11,14 @@ Two families of nodes:
   and ``fall``, with intervals in time units.
 
 ``str(node)`` prints text in rtamt's syntax that :func:`stlreward.logic.parse` reads back to an
-equal node, so formulas can be saved in configs and used as dict keys or test oracles.
+equal node, so formulas can be saved in configs and used as dict keys or test oracles. What makes
+a node a value (equality, hashing, printing, pickling, all without recursion) is
+:class:`~stlreward.logic.node.Node`'s; the words of the syntax and the printer are in
+:mod:`stlreward.logic.syntax`, intervals in :mod:`stlreward.logic.interval`.
 
-Equality, hashing and printing walk the tree with an explicit stack (a node caches its hash),
-so formulas of any depth — a chain of thousands of ``and`` — compare, hash and print without
-recursion.
-
-This module knows nothing about evaluation: the semantics live in :mod:`stlreward.semantics`.
+The operators of :class:`Expr` and :class:`Formula` (``x < 0.5``, ``phi & psi``,
+``phi.always()``) build nodes of this module, so they stay beside them. This module knows
+nothing about evaluation (see :mod:`stlreward.semantics`).
 
 Example:
     >>> from stlreward.logic import signals, G, F
@@ -32,9 +33,21 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NoReturn
+from typing import ClassVar, NoReturn
 
-from stlreward.errors import FormulaError, IntervalError, UsageError
+from stlreward.errors import FormulaError, UsageError
+from stlreward.logic.interval import Interval
+
+# _rebuilt and _Ref: pickled formulas may name them in this module.
+from stlreward.logic.node import Node, _rebuilt, _Ref  # noqa: F401
+from stlreward.logic.syntax import (
+    ARITHMETIC_OPS,
+    COMPARISON_OPS,
+    FUNCTIONS,
+    KEYWORDS,
+    Piece,
+    format_number,
+)
 
 __all__ = [
     "Node",
@@ -71,195 +84,6 @@ __all__ = [
     "as_expr",
     "format_number",
 ]
-
-ARITHMETIC_OPS = ("+", "-", "*", "/", "pow")
-COMPARISON_OPS = ("<", "<=", ">", ">=", "==", "!==")
-#: Functions of one argument; ``norm`` maps a vector signal to its Euclidean norm.
-FUNCTIONS = ("abs", "sqrt", "exp", "norm")
-#: Words of the formula syntax; none of them can name a signal (the text could not say which
-#: is meant). rtamt 0.4.10 reserves the same words, except ``norm``, ``true`` and ``false``.
-KEYWORDS = frozenset(
-    {
-        "not",
-        "and",
-        "or",
-        "implies",
-        "iff",
-        "xor",
-        "always",
-        "G",
-        "eventually",
-        "F",
-        "until",
-        "U",
-        "unless",
-        "W",
-        "historically",
-        "H",
-        "once",
-        "O",
-        "since",
-        "S",
-        "next",
-        "X",
-        "s_next",
-        "sX",
-        "prev",
-        "Y",
-        "s_prev",
-        "sY",
-        "rise",
-        "fall",
-        "true",
-        "false",
-        "pow",
-        *FUNCTIONS,
-    }
-)
-
-
-def format_number(value: float) -> str:
-    """Print a float so that parsing it gives the same float (``2`` rather than ``2.0``)."""
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    if value.is_integer() and abs(value) < 1e15:
-        return str(int(value))
-    return repr(value)
-
-
-#: How a node prints: literal text, a child printed as is, or ``(child,)``: a child printed as
-#: the operand of an infix operator (in parentheses unless it is atomic).
-Piece = Any
-
-
-class Node:
-    """Base of every AST node; ``repr`` is the parseable text, as in metric-temporal-logic."""
-
-    __slots__ = ("_hash",)
-
-    def _pieces(self) -> tuple[Piece, ...]:
-        """The printed form, as literal strings and child nodes (see :data:`Piece`)."""
-        raise NotImplementedError
-
-    def _atomic(self) -> bool:
-        """True where the printed form needs no parentheses as an operand."""
-        return False
-
-    def _fields(self) -> tuple[Any, ...]:
-        return tuple(getattr(self, name) for name in self.__match_args__)  # type: ignore[attr-defined]
-
-    def _child_nodes(self) -> list[Node]:
-        return [value for value in self._fields() if isinstance(value, Node)]
-
-    def __str__(self) -> str:
-        return _render(self)
-
-    def __repr__(self) -> str:
-        return str(self)
-
-    def __hash__(self) -> int:
-        try:
-            return self._hash  # type: ignore[attr-defined, no-any-return]
-        except AttributeError:
-            pass
-        # Post-order over the nodes not hashed yet; each then hashes its fields in O(1).
-        stack: list[Node] = [self]
-        while stack:
-            node = stack[-1]
-            pending = [c for c in node._child_nodes() if not hasattr(c, "_hash")]
-            if pending:
-                stack.extend(pending)
-                continue
-            stack.pop()
-            object.__setattr__(node, "_hash", hash((type(node), node._fields())))
-        return self._hash  # type: ignore[attr-defined, no-any-return]
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Node):
-            return NotImplemented
-        stack: list[tuple[Node, Node]] = [(self, other)]
-        while stack:
-            a, b = stack.pop()
-            if a is b:
-                continue
-            if type(a) is not type(b) or hash(a) != hash(b):
-                return False
-            for left, right in zip(a._fields(), b._fields(), strict=True):
-                if isinstance(left, Node):
-                    stack.append((left, right))
-                elif left != right:
-                    return False
-        return True
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        # Pickle's own walk recurses once per level, so a formula of a few hundred conjuncts
-        # would exceed the recursion limit: pickle the nodes as a flat list instead.
-        return _rebuilt, (_flattened(self),)
-
-
-class _Ref(int):
-    """A field that is the node at this index of a flattened formula (see :func:`_flattened`)."""
-
-    __slots__ = ()
-
-
-def _flattened(root: Node) -> list[tuple[type[Node], tuple[Any, ...]]]:
-    """Every node of ``root`` once, children first, each child field replaced by its index."""
-    index: dict[int, int] = {}
-    out: list[tuple[type[Node], tuple[Any, ...]]] = []
-    stack = [root]
-    while stack:
-        node = stack[-1]
-        if id(node) in index:
-            stack.pop()
-            continue
-        pending = [c for c in node._child_nodes() if id(c) not in index]
-        if pending:
-            stack.extend(pending)
-            continue
-        stack.pop()
-        fields = tuple(
-            _Ref(index[id(value)]) if isinstance(value, Node) else value for value in node._fields()
-        )
-        index[id(node)] = len(out)
-        out.append((type(node), fields))
-    return out
-
-
-def _rebuilt(flat: list[tuple[type[Node], tuple[Any, ...]]]) -> Node:
-    """The formula of :func:`_flattened`'s list (its last entry is the root)."""
-    nodes: list[Node] = []
-    for kind, fields in flat:
-        nodes.append(kind(*(nodes[f] if type(f) is _Ref else f for f in fields)))
-    return nodes[-1]
-
-
-def _render(root: Node) -> str:
-    """The text of ``root``, built bottom-up with an explicit stack (no recursion)."""
-    text: dict[int, str] = {}
-    stack = [root]
-    while stack:
-        node = stack[-1]
-        if id(node) in text:
-            stack.pop()
-            continue
-        pending = [c for c in node._child_nodes() if id(c) not in text]
-        if pending:
-            stack.extend(pending)
-            continue
-        stack.pop()
-        parts = []
-        for piece in node._pieces():
-            if isinstance(piece, str):
-                parts.append(piece)
-            elif isinstance(piece, tuple):
-                (child,) = piece
-                parts.append(text[id(child)] if child._atomic() else f"({text[id(child)]})")
-            else:
-                parts.append(text[id(piece)])
-        text[id(node)] = "".join(parts)
-    return text[id(root)]
-
 
 # ----------------------------------------------------------------------------------------------
 # Arithmetic expressions
@@ -549,99 +373,6 @@ def _as_formula(value: object, operator: str) -> Formula:
     raise FormulaError(
         f"the operand of {operator!r} must be a formula or an expression, received {value!r}"
     )
-
-
-@dataclass(frozen=True, slots=True, repr=False)
-class Interval:
-    """A time interval ``[lo, hi]`` in time units; ``hi`` may be ``inf``.
-
-    With sampling period ``dt`` the interval covers steps ``round(lo/dt) … round(hi/dt)``:
-    ahead of t for the future operators, back from t for the past ones (the rounding rule is
-    :meth:`steps`'s).
-    """
-
-    lo: float = 0.0
-    hi: float = math.inf
-
-    UNBOUNDED: ClassVar[Interval]
-
-    def __post_init__(self) -> None:
-        lo, hi = self.lo, self.hi
-        if isinstance(lo, bool) or isinstance(hi, bool):
-            raise IntervalError(f"interval bounds must be numbers, received [{lo!r}, {hi!r}]")
-        if not isinstance(lo, numbers.Real) or not isinstance(hi, numbers.Real):
-            raise IntervalError(f"interval bounds must be numbers, received [{lo!r}, {hi!r}]")
-        if math.isnan(lo) or math.isnan(hi):
-            raise IntervalError(f"interval bounds must not be NaN, received [{lo}, {hi}]")
-        if not math.isfinite(lo):
-            raise IntervalError(f"an interval must start at a finite time, received [{lo}, {hi}]")
-        if lo < 0:
-            raise IntervalError(
-                f"interval [{lo}, {hi}] starts before 0: bounds are distances from t "
-                "(ahead for future operators, back for past ones)"
-            )
-        if hi < lo:
-            raise IntervalError(f"interval [{lo}, {hi}] is reversed: its end is before its start")
-        object.__setattr__(self, "lo", float(lo))
-        object.__setattr__(self, "hi", float(hi))
-
-    @classmethod
-    def of(cls, value: tuple[float, float] | Interval | None) -> Interval:
-        """Build from ``(lo, hi)``, an :class:`Interval`, or ``None`` (meaning ``[0, inf)``)."""
-        if value is None:
-            return cls.UNBOUNDED
-        if isinstance(value, Interval):
-            return value
-        try:
-            lo, hi = value
-        except (TypeError, ValueError):
-            raise IntervalError(f"an interval is a pair (lo, hi), received {value!r}") from None
-        return cls(lo, hi)
-
-    @property
-    def is_unbounded(self) -> bool:
-        """True for ``[0, inf)``, the interval of a bare ``G``/``F``/``U``/``H``/``O``/``S``."""
-        return self.lo == 0 and math.isinf(self.hi)
-
-    def steps(self, dt: float) -> tuple[int, int | None]:
-        """The interval in steps of ``dt``: ``(lo, hi)`` with ``hi`` None when unbounded.
-
-        The rule: a bound b is ``round(b / dt)`` steps, where ``b / dt`` must be within 10⁻⁶ of
-        that whole number, and a bound above 0 is at least one step (so ``[0:2]`` at dt = 10⁹
-        is refused, not read as ``[0:0]``). Steps past 2⁵³ (beyond any trace) count as 2⁵³.
-
-        Raises:
-            IntervalError: a bound is not a whole number of sampling periods.
-        """
-        lo = _bound_steps(self.lo, dt)
-        hi = None if math.isinf(self.hi) else _bound_steps(self.hi, dt)
-        return lo, hi
-
-    def __str__(self) -> str:
-        return "" if self.is_unbounded else f"[{format_number(self.lo)}:{format_number(self.hi)}]"
-
-    def __repr__(self) -> str:
-        return f"Interval({format_number(self.lo)}, {format_number(self.hi)})"
-
-
-Interval.UNBOUNDED = Interval()
-
-# Steps beyond any trace: every kernel treats a bound past the trace alike, and 2**53 keeps
-# their index arithmetic within int64 (a bound of 1e20 steps would not be).
-_MAX_STEPS = 2**53
-
-
-def _bound_steps(bound: float, dt: float) -> int:
-    steps = bound / dt
-    if steps > _MAX_STEPS:  # also an overflow to inf (1e20 / 1e-300)
-        return _MAX_STEPS
-    whole = round(steps)
-    if abs(steps - whole) > 1e-6 or (whole == 0 and bound > 0):
-        raise IntervalError(
-            f"interval bound {bound:g} is not a whole number of sampling periods "
-            f"(dt={dt:g} gives {steps:g} steps)"
-        )
-    return whole
 
 
 @dataclass(frozen=True, slots=True, repr=False, eq=False)

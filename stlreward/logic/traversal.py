@@ -27,6 +27,7 @@ from collections.abc import Callable, Collection, Mapping
 from typing import Any, Protocol, TypeVar, overload
 
 from stlreward.errors import FormulaError
+from stlreward.logic._walk import children_first
 from stlreward.logic.ast import (
     Always,
     And,
@@ -63,6 +64,7 @@ __all__ = [
     "ExprVisitor",
     "FormulaVisitor",
     "children",
+    "children_first",
     "dispatch",
     "is_vector",
     "horizon",
@@ -268,14 +270,7 @@ def horizon(
     """
     done = {} if known is None else known
     found: dict[Formula, int | None] = {}
-    stack = [formula]
-    while stack:
-        node = stack[-1]
-        pending = [c for c in node.children() if c not in done and c not in found]
-        if pending:
-            stack.extend(pending)
-            continue
-        stack.pop()
+    for node in children_first(formula, Formula.children, lambda f: f in done or f in found):
         inner = [found[c] if c in found else done[c] for c in node.children()]
         found[node] = _own_horizon(node, dt, inner)
     return found[formula]

@@ -38,7 +38,7 @@ from stlreward.logic import (
     Until,
     Xor,
 )
-from stlreward.logic.traversal import dispatch, signals
+from stlreward.logic.traversal import children_first, dispatch, signals
 from stlreward.monitor._expressions import Expressions
 from stlreward.monitor._kernels import Kernel
 from stlreward.monitor._nodes import (
@@ -153,17 +153,7 @@ class _Builder:
         return self.delayed[key]
 
     def build(self, formula: Formula) -> Graph:
-        stack: list[Formula] = [formula]
-        while stack:
-            node = stack[-1]
-            if node in self.entries:
-                stack.pop()
-                continue
-            pending = [c for c in _operands(node) if c not in self.entries]
-            if pending:
-                stack.extend(reversed(pending))
-                continue
-            stack.pop()
+        for node in children_first(formula, _operands, self.entries.__contains__):
             self.entries[node] = dispatch(node, self)
         register, delay = self.entries[formula]
         algebra = self.kernel.algebra

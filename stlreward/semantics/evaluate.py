@@ -63,6 +63,7 @@ from stlreward.logic import (
 from stlreward.logic.ast import Node
 from stlreward.logic.traversal import (
     children,
+    children_first,
     dispatch,
     horizon,
     is_vector,
@@ -268,17 +269,8 @@ class _Compiler:
 
     def compile_all(self) -> None:
         """Emit a step for every node not in a register yet, children before parents."""
-        stack: list[Node] = [self.formula]
-        while stack:
-            node = stack[-1]
-            if node in self.registers:
-                stack.pop()
-                continue
-            pending = [c for c in children(node) if c not in self.registers]
-            if pending:
-                stack.extend(reversed(pending))
-                continue
-            stack.pop()
+        root: Node = self.formula
+        for node in children_first(root, children, self.registers.__contains__):
             if isinstance(node, Expr):
                 self.vector_nodes[node] = is_vector(node, self.vectors, self.vector_nodes)
                 self.emit(node, dispatch(node, self))
