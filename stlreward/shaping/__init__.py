@@ -26,10 +26,11 @@ from stlreward.shaping.baselines import (
     PastWindowRobustness,
 )
 from stlreward.shaping.bhnr import BHNR
+from stlreward.shaping.delivery import Delivery, ShapedStep
 from stlreward.shaping.group import RecorderGroup
 from stlreward.shaping.labellers import slice_labeller
 from stlreward.shaping.protocol import Labeller, Shaper
-from stlreward.shaping.recorder import Delivery, PartialSignalRecorder, ShapedStep
+from stlreward.shaping.recorder import PartialSignalRecorder
 from stlreward.shaping.scales import scale_predicates
 from stlreward.shaping.signals import SignalMap, SignalSource
 from stlreward.shaping.statistics import RewardStatistics

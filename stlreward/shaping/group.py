@@ -31,15 +31,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stlreward.errors import ShapingError, SignalShapeError, UsageError
+from stlreward.shaping._checks import batch_steps, check_finite, step_payloads
 from stlreward.shaping._history import Batch, History
-from stlreward.shaping.recorder import (
-    Delivery,
-    PartialSignalRecorder,
-    batch_steps,
-    check_finite,
-    joined,
-    step_payloads,
-)
+from stlreward.shaping.delivery import Delivery, joined
+from stlreward.shaping.recorder import PartialSignalRecorder
 
 __all__ = ["RecorderGroup"]
 

@@ -41,76 +41,37 @@ Example:
 from __future__ import annotations
 
 import math
-import numbers
-from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, replace
-from typing import Any, NamedTuple
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stlreward.errors import (
-    ShapingError,
-    SignalShapeError,
-    SignalValueError,
-    STLError,
-    UsageError,
-)
+from stlreward.errors import ShapingError, SignalShapeError, STLError
 from stlreward.semantics import Plan
 from stlreward.semantics.serial import by_value
+from stlreward.shaping._checks import (
+    batch_steps,
+    check_finite,
+    check_normalizer,
+    check_shaper,
+    checked_terminal_reward,
+    object_array,
+    refuse_label,
+    refuse_rewards,
+    step_payloads,
+)
 from stlreward.shaping._history import Batch, History
 from stlreward.shaping.baselines import EnvReward
+from stlreward.shaping.delivery import Delivery, ShapedStep, joined
 from stlreward.shaping.normalize import RewardNormalizer
 from stlreward.shaping.protocol import Labeller, Shaper
 from stlreward.shaping.signals import SignalMap, SignalSource
 from stlreward.shaping.statistics import RewardStatistics
 
-__all__ = [
-    "Delivery",
-    "PartialSignalRecorder",
-    "ShapedStep",
-    "Shaper",
-    "batch_steps",
-    "check_finite",
-    "joined",
-    "step_payloads",
-]
-
-
-class ShapedStep(NamedTuple):
-    """One delivered step: its sub-environment, the caller's payload, its reward and flags."""
-
-    env: int
-    payload: Any
-    reward: float
-    terminated: bool
-    truncated: bool
-
-
-@dataclass(frozen=True)
-class Delivery:
-    """Steps whose rewards became known, as arrays of one entry per step (iterate for
-    :class:`ShapedStep` tuples). From :meth:`PartialSignalRecorder.add`, each
-    sub-environment's steps come oldest first; a batch groups them by partial signal."""
-
-    envs: NDArray[np.intp]
-    payloads: NDArray[np.object_]
-    rewards: NDArray[np.float64]
-    terminated: NDArray[np.bool_]
-    truncated: NDArray[np.bool_]
-
-    def __len__(self) -> int:
-        return len(self.envs)
-
-    def __iter__(self) -> Iterator[ShapedStep]:
-        for i in range(len(self.envs)):
-            yield ShapedStep(
-                int(self.envs[i]),
-                self.payloads[i],
-                float(self.rewards[i]),
-                bool(self.terminated[i]),
-                bool(self.truncated[i]),
-            )
+# Delivery, ShapedStep and Shaper are the types of the recorder's interface, importable with it.
+__all__ = ["Delivery", "PartialSignalRecorder", "ShapedStep", "Shaper"]
 
 
 class PartialSignalRecorder:
@@ -185,7 +146,7 @@ class PartialSignalRecorder:
         self.partial_length = partial_length
         self.sliding = bool(sliding)
         self.normalize = normalize
-        self.terminal_reward = _checked_terminal_reward(shaper)
+        self.terminal_reward = checked_terminal_reward(shaper)
         # EnvReward hands the environment's rewards on as they are: a NaN there comes from the
         # environment (a diverged agent of a batch), and the other agents go on learning.
         self._passes_env_rewards = isinstance(shaper, EnvReward)
@@ -309,7 +270,7 @@ class PartialSignalRecorder:
         """
         one = (1, self.num_envs)
         signals = self._signals(next_obs, infos, (self.num_envs,))
-        ids = self._steps if payloads is None else _object_array(payloads, self.num_envs)
+        ids = self._steps if payloads is None else object_array(payloads, self.num_envs)
         return self._extend(
             {name: value[None] for name, value in signals.items()},
             self._per_step(terminated, "terminated", bool, one),
@@ -368,7 +329,7 @@ class PartialSignalRecorder:
         history = self._history
         chosen = np.arange(self.num_envs) if envs is None else self._env_indices(envs)
         cut = chosen[history.open[chosen] > 0]  # none but with a labeller that waits
-        delivery = self.delivered(history.cut(cut)) if cut.size else self._normalized(_EMPTY)
+        delivery = self.delivered(history.cut(cut)) if cut.size else self._normalized(joined([]))
         if end_episodes:
             history.length[chosen] = 0
             if self.statistics is not None:
@@ -481,7 +442,7 @@ class PartialSignalRecorder:
                 and rewards.dtype.kind == "f"
                 and math.isfinite(rewards.sum())
             ):
-                _refuse_rewards(f"normaliser {self.normalize!r}", "its call", rewards, delivery)
+                refuse_rewards(f"normaliser {self.normalize!r}", "its call", rewards, delivery)
             delivery = replace(delivery, rewards=rewards.astype(np.float64, copy=False))
         if self.statistics is not None:  # what the learner receives
             self.statistics.deliver(delivery.rewards, delivery.envs)
@@ -510,7 +471,7 @@ class PartialSignalRecorder:
             )
             and (not cells.size or back <= batch.run[cells].min())
         ):
-            self._refuse_label(batch, cells, rewards, back)
+            refuse_label(self._who(), batch, cells, rewards, back, self._steps)
         envs = batch.env[cells]
         count = rewards.shape[1]
         cols = (batch.column[cells][:, None] - back + np.arange(count)) % history.capacity
@@ -529,59 +490,6 @@ class PartialSignalRecorder:
             flags[0].ravel(),
             flags[1].ravel(),
         )
-
-    def _refuse_label(self, batch: Batch, cells: Any, rewards: Any, back: Any) -> None:
-        """Raise the error that names what is wrong with one ``(cells, rewards, back)``."""
-        who = self._who()
-        if not isinstance(cells, np.ndarray) or cells.ndim != 1 or cells.dtype.kind not in "iu":
-            raise ShapingError(
-                f"{who}: label() yielded cells {cells!r}; expected a 1-d integer array of cells"
-            )
-        if not isinstance(back, int | np.integer) or isinstance(back, bool) or back < 0:
-            raise ShapingError(f"{who}: label() yielded back={back!r}; expected an integer >= 0")
-        where = ""
-        if cells.size and cells.max() < batch.env.size:
-            env = int(batch.env[cells[0]])
-            step = self._step_of(batch, int(cells[0]))
-            where = f" (first cell: step {step} of sub-environment {env})"
-        shape = np.shape(rewards)
-        if not isinstance(rewards, np.ndarray) or rewards.dtype.kind not in "fiu":
-            kind = type(rewards).__name__
-            if isinstance(rewards, np.ndarray):
-                kind = f"an array of {rewards.dtype}"
-            raise ShapingError(
-                f"{who}: label() yielded rewards of type {kind}{where}; expected a float array "
-                f"of shape (cells, c) = ({cells.size}, c)"
-            )
-        if len(shape) != 2 or shape[0] != cells.size or not 1 <= shape[1] <= back + 1:
-            raise ShapingError(
-                f"{who}: label() yielded rewards of shape {shape} for {cells.size} cells and "
-                f"back={back}{where}; expected ({cells.size}, c) with 1 <= c <= back + 1"
-            )
-        if rewards.dtype.kind != "f":
-            raise ShapingError(
-                f"{who}: label() yielded rewards of dtype {rewards.dtype}{where}; expected floats"
-            )
-        if not np.isfinite(rewards).all():
-            row, col = (int(i) for i in np.argwhere(~np.isfinite(rewards))[0])
-            env = int(batch.env[cells[row]])
-            step = self._step_of(batch, int(cells[row])) - back + col
-            raise ShapingError(
-                f"{who}: label() gave step {step} of sub-environment {env} the reward "
-                f"{rewards[row, col]}; rewards handed to a learner must be finite (steps "
-                "counted per sub-environment from the recorder's start)"
-            )
-        raise ShapingError(
-            f"{who}: label() rewarded steps back={back} before a cell{where}, before the start "
-            "of its episode or of the stream's last cut (a step is rewarded once, while open)"
-        )
-
-    def _step_of(self, batch: Batch, cell: int) -> int:
-        """The step number of a cell's own step, per sub-environment from the start."""
-        history = batch.history
-        env = int(batch.env[cell])
-        behind = int((history.count[env] - 1 - batch.column[cell]) % history.capacity)
-        return int(self._steps[env]) - 1 - behind
 
     def _signals(
         self, obs: ArrayLike | Mapping[str, ArrayLike], infos: Any, lead: tuple[int, ...]
@@ -634,179 +542,9 @@ class PartialSignalRecorder:
         )
 
 
-_SHAPER_MEMBERS = ("signals", "vector_signals", "needs_env_rewards", "labeller")
 _PICKLED = {
     "shaper": "the shaper",
     "labeller": "the shaper's labeller",
     "normalize": "the normaliser",
     "_statistics": "the statistics",
 }
-
-
-def check_shaper(shaper: object) -> None:
-    """Refuse an object without the :class:`~stlreward.shaping.Shaper` members.
-
-    Raises:
-        UsageError: naming the members it lacks.
-    """
-    members = (*_SHAPER_MEMBERS, "resolve_terminal_reward")
-    missing = [name for name in members if not hasattr(shaper, name)]
-    if missing:
-        raise UsageError(
-            f"shaper must have the members of stlreward.shaping.Shaper ({', '.join(members)}); "
-            f"received {type(shaper).__name__}, which lacks {', '.join(missing)}"
-        )
-    for name in ("labeller", "resolve_terminal_reward"):
-        if not callable(getattr(shaper, name)):
-            raise UsageError(f"shaper {type(shaper).__name__}: {name} must be a method")
-
-
-def check_normalizer(normalize: object, num_envs: int) -> None:
-    """Refuse a normaliser that is not callable, or one sized for other sub-environments.
-
-    Raises:
-        ShapingError: naming the option and what it received.
-    """
-    if normalize is None:
-        return
-    if not callable(normalize):
-        raise ShapingError(
-            "normalize must be a reward normaliser (e.g. ReturnStdRewards(num_envs, gamma)) "
-            f"or None, received {normalize!r}"
-        )
-    sized = getattr(normalize, "num_envs", None)
-    if sized is not None and sized != num_envs:
-        raise ShapingError(
-            f"normalize {normalize!r} keeps statistics of {sized} sub-environments, but the "
-            f"recorder has num_envs={num_envs}"
-        )
-
-
-def _checked_terminal_reward(shaper: Shaper) -> float | None:
-    value = shaper.resolve_terminal_reward()
-    if value is None:
-        return None
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, numbers.Real)
-        or not math.isfinite(float(value))
-    ):
-        raise ShapingError(
-            f"shaper {shaper!r}: resolve_terminal_reward() returned {value!r}; expected None "
-            "or a finite number"
-        )
-    return float(value)
-
-
-def _refuse_rewards(who: str, call: str, rewards: Any, delivery: Delivery) -> None:
-    """Raise the error that names what is wrong with a normaliser's rewards."""
-    expected = delivery.rewards.shape
-    if not isinstance(rewards, np.ndarray) or rewards.dtype.kind not in "fiu":
-        raise ShapingError(
-            f"{who}: {call} returned {type(rewards).__name__}; expected a float array of "
-            f"shape {expected}"
-        )
-    if rewards.shape != expected:
-        raise ShapingError(
-            f"{who}: {call} returned shape {rewards.shape}; expected {expected}, one reward per "
-            "delivered step"
-        )
-    bad = np.flatnonzero(~np.isfinite(rewards))
-    if bad.size:
-        i = int(bad[0])
-        raise ShapingError(
-            f"{who}: {call} returned {rewards[i]} for a step of sub-environment "
-            f"{int(delivery.envs[i])}; rewards handed to a learner must be finite"
-        )
-
-
-def batch_steps(next_obs: ArrayLike | Mapping[str, ArrayLike]) -> int:
-    """K, the steps of a batch of observations ``(K, num_envs, ...)`` (or a dict of them)."""
-    first: Any = next(iter(next_obs.values()), None) if isinstance(next_obs, Mapping) else next_obs
-    return int(np.shape(first)[0]) if np.ndim(first) else 0
-
-
-def step_payloads(
-    payloads: ArrayLike | None, steps: NDArray[np.int64], shape: tuple[int, int]
-) -> NDArray[Any]:
-    """The payloads of a batch of ``shape`` (K, n): ``payloads`` as given, ``(K, n)``, or
-    ``(K,)`` for one payload per step, for every sub-environment; by default each
-    sub-environment's step index, counted on from ``steps``."""
-    if payloads is None:
-        return steps + np.arange(shape[0])[:, None]
-    ids = np.asarray(payloads)
-    if ids.shape != shape:
-        ids = np.broadcast_to(ids.reshape(shape[0], -1), shape)
-    return ids
-
-
-def check_finite(
-    signals: Mapping[str, NDArray[np.float64]],
-    stepped: NDArray[np.bool_],
-    steps: NDArray[np.int64],
-) -> None:
-    """Refuse NaN or infinity in a step that counts, naming its step and sub-environment.
-
-    Args:
-        signals: name to samples, leading shape ``(K, n)``.
-        stepped: ``(K, n)`` the steps that count.
-        steps: ``(n,)`` each sub-environment's steps before these (for the message).
-
-    Raises:
-        SignalValueError: a signal is not finite at a step that counts.
-    """
-    for name, value in signals.items():
-        if math.isfinite(value.sum()):  # one reduction: the common case
-            continue
-        bad = ~np.isfinite(value).reshape(*stepped.shape, -1).all(axis=-1) & stepped
-        if bad.any():
-            k, env = (int(i) for i in np.argwhere(bad)[0])
-            step = int(steps[env] + stepped[:k, env].sum())
-            sample = value[k, env]
-            raise SignalValueError(
-                f"signal {name!r} is {sample} at step {step} of sub-environment {env} "
-                "(steps counted per sub-environment from the recorder's start); signals "
-                "must be finite"
-            )
-
-
-def _object_array(values: Any, size: int) -> NDArray[np.object_]:
-    """One object per sub-environment: a sequence of ``size`` items, or one item for all."""
-    if isinstance(values, np.ndarray) and values.dtype != object:
-        values = values.tolist() if values.ndim else values.item()
-    out = np.empty(size, dtype=object)
-    if isinstance(values, Sequence | np.ndarray) and not isinstance(values, str):
-        if len(values) != size:
-            raise ShapingError(
-                f"payloads needs one entry per sub-environment (num_envs={size}), "
-                f"received {len(values)}"
-            )
-        for i, value in enumerate(values):  # element-wise: tuples must stay objects
-            out[i] = value
-    else:
-        out.fill(values)
-    return out
-
-
-def joined(parts: list[Delivery]) -> Delivery:
-    """One delivery of the steps of ``parts``, in their order."""
-    if not parts:
-        return _EMPTY
-    if len(parts) == 1:
-        return parts[0]
-    return Delivery(
-        np.concatenate([part.envs for part in parts]),
-        np.concatenate([part.payloads for part in parts]),
-        np.concatenate([part.rewards for part in parts]),
-        np.concatenate([part.terminated for part in parts]),
-        np.concatenate([part.truncated for part in parts]),
-    )
-
-
-_EMPTY = Delivery(
-    np.zeros(0, dtype=np.intp),
-    np.zeros(0, dtype=object),
-    np.zeros(0),
-    np.zeros(0, dtype=bool),
-    np.zeros(0, dtype=bool),
-)

@@ -42,9 +42,8 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples, Repla
 from stable_baselines3.common.vec_env import VecNormalize
 
 from stlreward.errors import CallOrderError, SerializationError, ShapingError, UsageError
-from stlreward.shaping import PartialSignalRecorder, Shaper, SignalMap, SignalSource
+from stlreward.shaping import Delivery, PartialSignalRecorder, Shaper, SignalMap, SignalSource
 from stlreward.shaping.normalize import RewardNormalizer
-from stlreward.shaping.recorder import Delivery
 
 __all__ = [
     "STLDictReplayBuffer",
