@@ -64,6 +64,7 @@ __all__ = [
     "ExprVisitor",
     "FormulaVisitor",
     "children",
+    "check_vector_operand",
     "children_first",
     "dispatch",
     "is_vector",
@@ -236,6 +237,25 @@ def is_vector(
         done[child] if child in done else is_vector(child, vectors, done)
         for child in expr._child_nodes()
         if isinstance(child, Expr)
+    )
+
+
+def check_vector_operand(
+    node: Function | Component, vectors: Collection[str], known: Mapping[Expr, bool] | None = None
+) -> None:
+    """Refuse ``norm(e)`` and ``e[i]`` where ``e`` is not vector-valued (see :func:`is_vector`).
+
+    Raises:
+        FormulaError: naming the expression and its operand.
+    """
+    if is_vector(node.arg, vectors, known):
+        return
+    if isinstance(node, Function):
+        raise FormulaError(
+            f"norm() takes a vector expression, but '{node.arg}' in '{node}' is a scalar"
+        )
+    raise FormulaError(
+        f"'{node}' takes a component of '{node.arg}', which is not a vector expression"
     )
 
 

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from stlreward.errors import FormulaError, SignalShapeError
+from stlreward.errors import SignalShapeError
 from stlreward.logic import BinOp, Component, Constant, Expr, Function, Neg, Predicate, Signal
-from stlreward.logic.traversal import dispatch, is_vector
+from stlreward.logic.traversal import check_vector_operand, dispatch, is_vector
 
 __all__ = ["Expressions", "NotFinite", "Reader"]
 
@@ -95,10 +95,7 @@ class Expressions:
         inner = self(expr.arg)
         scalar = self.scalar
         if expr.name == "norm":
-            if not self.is_vector(expr.arg):
-                raise FormulaError(
-                    f"norm() takes a vector expression, but '{expr.arg}' in '{expr}' is a scalar"
-                )
+            check_vector_operand(expr, self.vectors)
 
             def norm(x: Any) -> Any:
                 v = inner(x)
@@ -122,10 +119,7 @@ class Expressions:
         return checked
 
     def visit_component(self, expr: Component) -> Reader:
-        if not self.is_vector(expr.arg):
-            raise FormulaError(
-                f"'{expr}' takes a component of '{expr.arg}', which is not a vector expression"
-            )
+        check_vector_operand(expr, self.vectors)
         inner, index = self(expr.arg), expr.index
         scalar = self.scalar
 

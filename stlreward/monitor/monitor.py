@@ -30,6 +30,7 @@ from stlreward.monitor._expressions import NotFinite
 from stlreward.monitor._graph import Graph, build
 from stlreward.monitor._kernels import _CLASSICAL_TYPE, Kernel
 from stlreward.semantics import Algebra, compile_formula
+from stlreward.semantics._inputs import as_real
 
 __all__ = ["Monitor"]
 
@@ -325,7 +326,7 @@ class Monitor:
         for name in self.signals:
             value = _get(sample, name, step)
             if name in self._vectors:
-                array = _as_array(name, value, step)
+                array = as_real(name, value, step)
                 if array.ndim != 1:
                     raise SignalShapeError(
                         f"signal {name!r} is a vector: its sample of step {step} needs shape "
@@ -356,7 +357,7 @@ class Monitor:
             if type(value) is np.ndarray and value.dtype == np.float64:
                 array = value
             else:
-                array = _as_array(name, value, self._step_text())
+                array = as_real(name, value, self._step_text())
             vector = name in self._vectors
             if array.shape[:1] != (size,) or array.ndim != (2 if vector else 1):
                 expected = f"({size}, k)" if vector else f"({size},)"
@@ -420,17 +421,8 @@ def _number(value: Any, name: str, step: int) -> float:
     return _as_number(name, value, step)
 
 
-def _as_array(name: str, value: Any, step: Any) -> NDArray[np.float64]:
-    if np.iscomplexobj(value):
-        raise SignalValueError(f"signal {name!r} is complex at step {step}; signals must be real")
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise SignalValueError(f"signal {name!r} is not numeric at step {step}: {error}") from None
-
-
 def _as_number(name: str, value: Any, step: Any) -> float:
-    array = _as_array(name, value, step)
+    array = as_real(name, value, step)
     if array.ndim:
         raise SignalShapeError(
             f"signal {name!r}: a sample of one env is a number; received shape {array.shape} at "

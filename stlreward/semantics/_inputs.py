@@ -74,23 +74,26 @@ def _shape_without_signals(signals: Mapping[str, ArrayLike]) -> tuple[int, ...]:
     )
 
 
-def as_real(name: str, value: ArrayLike) -> np.ndarray[Any, np.dtype[np.float64]]:
-    """Signal ``name``'s samples as float64.
+def as_real(
+    name: str, value: ArrayLike, step: object = None
+) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """Signal ``name``'s samples (those of ``step``, where given) as float64.
 
     Raises:
         SignalValueError: they are complex (NumPy would drop the imaginary part with only a
             warning), not numbers, or a ragged nesting of lists.
     """
+    at = "" if step is None else f" at step {step}"
     try:
         array = np.asarray(value)
         if np.iscomplexobj(array):
-            raise SignalValueError(f"signal {name!r} is complex; signals must be real")
+            raise SignalValueError(f"signal {name!r} is complex{at}; signals must be real")
         return np.asarray(array, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as error:
         if isinstance(error, SignalValueError):
             raise
         raise SignalValueError(
-            f"signal {name!r} is not numeric (an array of numbers; not a ragged nesting of "
+            f"signal {name!r} is not numeric{at} (an array of numbers; not a ragged nesting of "
             f"lists, text or objects): {error}"
         ) from None
 

@@ -62,6 +62,7 @@ from stlreward.logic import (
 )
 from stlreward.logic.ast import Node
 from stlreward.logic.traversal import (
+    check_vector_operand,
     children,
     children_first,
     dispatch,
@@ -428,10 +429,7 @@ class _Compiler:
     def visit_function(self, node: Function) -> Step:
         a = self.registers[node.arg]
         if node.name == "norm":
-            if not self.is_vector(node.arg):
-                raise FormulaError(
-                    f"norm() takes a vector expression, but '{node.arg}' in '{node}' is a scalar"
-                )
+            check_vector_operand(node, self.vectors, self.vector_nodes)
             return lambda r: np.sqrt(np.einsum("...k,...k->...", r[a], r[a]))
         if node.name == "abs":
             return lambda r: np.abs(r[a])
@@ -447,10 +445,7 @@ class _Compiler:
         return step
 
     def visit_component(self, node: Component) -> Step:
-        if not self.is_vector(node.arg):
-            raise FormulaError(
-                f"'{node}' takes a component of '{node.arg}', which is not a vector expression"
-            )
+        check_vector_operand(node, self.vectors, self.vector_nodes)
         a, index = self.registers[node.arg], node.index
 
         def step(r: Registers) -> Any:

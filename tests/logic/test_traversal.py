@@ -1,4 +1,5 @@
-"""Dispatch on node kinds: every node class has one visitor method, and dispatch finds it."""
+"""Walks and dispatch: every node class has one visitor method, dispatch finds it, and the
+children-first walk gives each node once, after its children, at any depth."""
 
 from __future__ import annotations
 
@@ -14,7 +15,10 @@ from stlreward.logic.traversal import (
     FORMULAS,
     ExprVisitor,
     FormulaVisitor,
+    children,
+    children_first,
     dispatch,
+    is_vector,
 )
 
 
@@ -84,3 +88,28 @@ class Unknown(Formula):
 def test_a_node_of_no_known_kind_is_refused() -> None:
     with pytest.raises(FormulaError, match="Unknown is not a kind of node"):
         dispatch(Unknown(), Names())
+
+
+def test_children_first_gives_each_node_once_after_its_children() -> None:
+    shared = parse("x > 0")
+    formula = And(Always(shared), shared)
+    order: list[Formula] = []
+    for node in children_first(formula, Formula.children, lambda f: f in order):
+        order.append(node)
+    assert order == [shared, Always(shared), formula]
+
+
+def test_children_first_walks_a_deep_formula_without_recursion() -> None:
+    deep = parse(" and ".join(f"(x > {i})" for i in range(5000)))
+    done: set[int] = set()
+    for node in children_first(deep, children, lambda n: id(n) in done):
+        assert all(id(child) in done for child in children(node))
+        done.add(id(node))
+    assert id(deep) in done
+
+
+def test_is_vector_follows_norm_and_components() -> None:
+    vectors = {"v"}
+    assert is_vector(parse("norm(v - w) > 0").left.arg, vectors)
+    assert not is_vector(parse("norm(v) > 0").left, vectors)
+    assert not is_vector(parse("v[0] + 1 > 0").left, vectors)
