@@ -14,15 +14,14 @@ except ImportError as error:
         "pip install 'stlreward[rl]'"
     ) from error
 
-from stlreward.integrations.sb3.buffers import (  # noqa: E402
-    STLDictReplayBuffer,
+from stlreward.integrations.sb3.callbacks import STLLoggerCallback  # noqa: E402
+from stlreward.integrations.sb3.dqn import DoubleDQN  # noqa: E402
+from stlreward.integrations.sb3.replay import STLDictReplayBuffer, STLReplayBuffer  # noqa: E402
+from stlreward.integrations.sb3.rollout import (  # noqa: E402
     STLDictRolloutBuffer,
-    STLReplayBuffer,
     STLRolloutBuffer,
     STLRolloutCallback,
 )
-from stlreward.integrations.sb3.callbacks import STLLoggerCallback  # noqa: E402
-from stlreward.integrations.sb3.dqn import DoubleDQN  # noqa: E402
 from stlreward.integrations.sb3.vec_env import SB3VecEnv  # noqa: E402
 
 __all__ = [

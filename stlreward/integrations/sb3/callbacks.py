@@ -15,7 +15,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
 from stlreward.errors import ShapingError, UsageError
-from stlreward.integrations.sb3.buffers import STLReplayBuffer, STLRolloutBuffer
+from stlreward.integrations.sb3.replay import STLReplayBuffer
+from stlreward.integrations.sb3.rollout import STLRolloutBuffer
 from stlreward.shaping.statistics import RewardStatistics
 
 __all__ = ["EpisodeLogger", "EpisodeTargetSync", "STLLoggerCallback"]
