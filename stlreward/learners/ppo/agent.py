@@ -109,13 +109,15 @@ class PPOAgent:
             raise LearnerError(f"{path} holds no saved PPOAgent (its format is not {cls.FORMAT})")
         try:
             values = dict(data["settings"])
-            values.setdefault("policy_ignores", ())  # agents saved before the options
+            # A file may lack the policy's input options (then unset) or hold gSDE's settings:
+            # off, they changed nothing; on, the saved log_std has a shape this policy cannot
+            # take.
+            values.setdefault("policy_ignores", ())
             values.setdefault("fixed_scales", ())
-            # gSDE's settings, which agents saved by earlier versions hold: off, they changed
-            # nothing; on, the saved log_std has a shape this policy cannot take.
             if values.pop("use_sde", False):
                 raise LearnerError(
-                    f"{path} holds a PPOAgent trained with gSDE (use_sde), which was removed"
+                    f"{path} holds a PPOAgent trained with gSDE (use_sde), which PPOAgent does "
+                    "not support"
                 )
             values.pop("sde_sample_freq", None)
             for name in ("pi_arch", "vf_arch", "policy_ignores"):
