@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,18 +17,21 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.utils import LinearSchedule
 from torch.utils.tensorboard import SummaryWriter
 
-from stlreward.envs.quadrotor_v0 import (
-    DT,
-)
+from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms
 from stlreward.experiments.batches import in_batches
 from stlreward.experiments.checkpoint import BatchCheckpoint
-from stlreward.experiments.config import (
-    from_mapping,
+from stlreward.experiments.config import from_mapping
+from stlreward.experiments.logs import (
+    EpisodeLog,
+    SpecLog,
+    steps_to_solve,
+    summary,
+    write_rows,
 )
-from stlreward.experiments.logs import EpisodeLog, SpecLog, steps_to_solve, summary, write_rows
 from stlreward.experiments.records import RunContext, RunSpec
 from stlreward.experiments.sb3_callbacks import PeriodicEvaluation, RolloutRewardLogger
+from stlreward.experiments.training import Cadence, train_batch
 from stlreward.integrations.sb3 import STLLoggerCallback, STLRolloutBuffer, STLRolloutCallback
 from stlreward.integrations.sb3.callbacks import EpisodeLogger
 from stlreward.integrations.sb3.vec_env import SB3VecEnv
@@ -93,17 +96,28 @@ def _validation_score(means: dict[str, float]) -> tuple[float, float, float]:
 @dataclass
 class _Training:
     """Everything a vectorised batch needs to continue: the learner (with its environments,
-    recorder and statistics) and the logs kept in memory. Pickled as the batch's checkpoint."""
+    recorder and statistics), the logs kept in memory and the training loop's bookkeeping.
+    Pickled as the batch's checkpoint."""
 
     trainer: PPOTrainer
     eval_rows: list[list[dict[str, float]]]  # eval.csv per run
     rollout_rows: list[list[dict[str, float]]]  # rollouts.csv per run
     spec_rows: list[list[dict[str, float]]]  # stl.csv per run
-    next_eval: int
-    eval_seconds: float = 0.0
-    seconds: float = 0.0  # wall time before this start (earlier attempts, up to the checkpoint)
+    cadence: Cadence
     validation_rows: list[list[dict[str, float]]] = field(default_factory=list)  # per run
     kept: list[_Kept | None] = field(default_factory=list)  # per run, with select_over
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # checkpoints that hold the loop's counters as fields of their own (next_eval,
+        # seconds, eval_seconds) are on disk, from batches stopped midway; they continue too
+        if "cadence" not in state:
+            state = dict(state)
+            state["cadence"] = Cadence(
+                next_evaluation=state.pop("next_eval"),
+                seconds=state.pop("seconds"),
+                evaluation_seconds=state.pop("eval_seconds"),
+            )
+        self.__dict__.update(state)
 
 
 def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Training:
@@ -131,7 +145,7 @@ def _start_training(specs: Sequence[RunSpec], config: QuadrotorConfig) -> _Train
         eval_rows=[[] for _ in specs],
         rollout_rows=[[] for _ in specs],
         spec_rows=[[] for _ in specs],
-        next_eval=config.evaluation.every,
+        cadence=Cadence(next_evaluation=config.evaluation.every),
         validation_rows=[[] for _ in specs],
         kept=[None for _ in specs],
     )
@@ -149,103 +163,133 @@ def train_vectorized(
     interruption, it continues from there with the same numbers as if it had not stopped.
     """
     config = _config(specs[0])
-    learner, evaluation = config.learner, config.evaluation
     checkpoint = BatchCheckpoint(contexts, CHECKPOINT_EVERY_S)
-    resumed: _Training | None = checkpoint.load()
-    run = resumed if resumed is not None else _start_training(specs, config)
-    trainer, rows, rollout_rows = run.trainer, run.eval_rows, run.rollout_rows
-    statistics = trainer.recorder.statistics
-    assert statistics is not None
-    logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
-    # the same folder layout as SB3's tensorboard_log (tb/run_1); a resumed batch hides the
-    # events its first attempt wrote after the checkpoint
-    purge = trainer.num_timesteps if resumed is not None else None
-    boards = [
-        SummaryWriter(str(context.dir / "tb" / "run_1"), purge_step=purge) for context in contexts
-    ]
-    spec_log = SpecLog(statistics, [c.dir for c in contexts], learner.ppo.n_envs, boards)
-    spec_log.rows = run.spec_rows
-
-    def evaluate_all(step: int) -> tuple[list[Episodes], list[dict[str, NDArray[np.float64]]]]:
-        started = time.perf_counter()
-        episodes = _agents_rollout(trainer, evaluation, config)
-        metrics = [episode_metrics(agent_episodes) for agent_episodes in episodes]
-        run.eval_seconds += time.perf_counter() - started
-        for k, agent_metrics in enumerate(metrics):
-            rows[k].append({"step": float(step), **summary(agent_metrics)})
-            for key, value in rows[k][-1].items():
-                boards[k].add_scalar(f"eval/{key}", value, step)
-        return episodes, metrics
-
-    def validate_all(step: int) -> None:
-        started = time.perf_counter()
-        _validate(run, contexts, config, step)
-        run.eval_seconds += time.perf_counter() - started
-
-    def on_step(step: int, trainer: PPOTrainer) -> None:
-        if evaluation.every and step >= run.next_eval:
-            run.next_eval = (step // evaluation.every + 1) * evaluation.every
-            if step < config.steps:
-                evaluate_all(step)
-                validate_all(step)
-                for k, context in enumerate(contexts):
-                    write_rows(context.dir / "eval.csv", rows[k])  # readable while running
-
-    start, logged = time.perf_counter(), 0
+    saved: _Training | None = checkpoint.load()
+    run = saved if saved is not None else _start_training(specs, config)
+    batch = _PPOBatch(run, contexts, config, resumed=saved is not None)
     try:
-        while trainer.num_timesteps < config.steps:
-            if checkpoint.due():
-                run.seconds += time.perf_counter() - start
-                start = time.perf_counter()
-                checkpoint.save(run)
-            rollout = trainer.collect_rollout(on_step)
-            assert rollout is not None  # on_step never stops training
-            trainer.update(rollout)
-            # every episode so far (a resumed batch's file starts empty, so it gets them all)
-            for episode in trainer.episodes[logged:]:
-                logs[episode.agent].write(episode.step, episode.length, episode.env_return)
-            logged = len(trainer.episodes)
-            spec_log.record(trainer.num_timesteps)  # one window per rollout
-            record = trainer.rollouts[-1]
-            for k, context in enumerate(contexts):
-                rollout_rows[k].append(
-                    {
-                        "step": record.step,
-                        "reward": float(record.reward[k]),
-                        "env_reward": float(record.env_reward[k]),
-                    }
-                )
-                boards[k].add_scalar("rollout/reward", float(record.reward[k]), record.step)
-                write_rows(context.dir / "rollouts.csv", rollout_rows[k])
-                context.progress(trainer.num_timesteps, config.steps)
+        seconds = train_batch(batch, config.steps, config.evaluation.every, contexts, checkpoint)
     finally:
-        for log, board in zip(logs, boards, strict=True):
-            log.close()
-            board.close()
-    training_seconds = run.seconds + time.perf_counter() - start - run.eval_seconds
-
-    episodes, finals = evaluate_all(trainer.num_timesteps)
-    validate_all(trainer.num_timesteps)
-    results = []
-    for k, context in enumerate(contexts):
-        write_rows(context.dir / "eval.csv", rows[k])
-        agent, extra = _chosen(run, k, context.dir, config, episodes, finals)
-        save_trajectories(context.dir / "trajectories.npz", episodes[k], evaluation.trajectories)
-        agent.save(context.dir / "policy.pt")
-        results.append(
-            _result(
-                rows[k],
-                finals[k],
-                evaluation,
-                {
-                    "train_steps_per_s": trainer.num_timesteps / training_seconds,
-                    "reward_per_step": float(np.mean([row["reward"] for row in rollout_rows[k]])),
-                    **extra,
-                },
-            )
-        )
+        batch.close()
+    results = batch.results(seconds)
     checkpoint.remove()
     return results
+
+
+class _PPOBatch:
+    """A :class:`~stlreward.experiments.training.Batch` of PPO agents, one per run: the state
+    a checkpoint keeps (:class:`_Training`) with this attempt's log files; a chunk is one
+    rollout and its update."""
+
+    def __init__(
+        self,
+        run: _Training,
+        contexts: Sequence[RunContext],
+        config: QuadrotorConfig,
+        resumed: bool,
+    ) -> None:
+        self.run, self.contexts, self.config = run, list(contexts), config
+        statistics = run.trainer.recorder.statistics
+        assert statistics is not None
+        self.episode_logs = [EpisodeLog(context.dir / "episodes.csv") for context in contexts]
+        self.logged = 0  # a resumed batch's file starts empty, so it gets every episode
+        # the same folder layout as SB3's tensorboard_log (tb/run_1); a resumed batch hides the
+        # events its first attempt wrote after the checkpoint
+        purge = run.trainer.num_timesteps if resumed else None
+        self.boards = [
+            SummaryWriter(str(context.dir / "tb" / "run_1"), purge_step=purge)
+            for context in contexts
+        ]
+        n_envs = config.learner.ppo.n_envs
+        self.spec_log = SpecLog(statistics, [c.dir for c in contexts], n_envs, self.boards)
+        self.spec_log.rows = run.spec_rows
+
+    @property
+    def cadence(self) -> Cadence:
+        return self.run.cadence
+
+    @property
+    def steps_done(self) -> int:
+        return int(self.run.trainer.num_timesteps)
+
+    def train(self, on_step: Callable[[int], None]) -> None:
+        trainer = self.run.trainer
+        rollout = trainer.collect_rollout(lambda step, _: on_step(step))
+        assert rollout is not None  # on_step never stops training
+        trainer.update(rollout)
+
+    def evaluate(self, step: int) -> None:
+        self._evaluate_all(step)
+        _validate(self.run, self.contexts, self.config, step)
+        for k, context in enumerate(self.contexts):
+            write_rows(context.dir / "eval.csv", self.run.eval_rows[k])  # readable while running
+
+    def _evaluate_all(
+        self, step: int
+    ) -> tuple[list[Episodes], list[dict[str, NDArray[np.float64]]]]:
+        episodes = _agents_rollout(self.run.trainer, self.config.evaluation, self.config)
+        metrics = [episode_metrics(agent_episodes) for agent_episodes in episodes]
+        for k, agent_metrics in enumerate(metrics):
+            self.run.eval_rows[k].append({"step": float(step), **summary(agent_metrics)})
+            for key, value in self.run.eval_rows[k][-1].items():
+                self.boards[k].add_scalar(f"eval/{key}", value, step)
+        return episodes, metrics
+
+    def log(self) -> None:
+        trainer = self.run.trainer
+        for episode in trainer.episodes[self.logged :]:
+            self.episode_logs[episode.agent].write(episode.step, episode.length, episode.env_return)
+        self.logged = len(trainer.episodes)
+        self.spec_log.record(trainer.num_timesteps)  # one window per rollout
+        record = trainer.rollouts[-1]
+        for k, context in enumerate(self.contexts):
+            self.run.rollout_rows[k].append(
+                {
+                    "step": record.step,
+                    "reward": float(record.reward[k]),
+                    "env_reward": float(record.env_reward[k]),
+                }
+            )
+            self.boards[k].add_scalar("rollout/reward", float(record.reward[k]), record.step)
+            write_rows(context.dir / "rollouts.csv", self.run.rollout_rows[k])
+
+    def state(self) -> _Training:
+        return self.run
+
+    def close(self) -> None:
+        for log, board in zip(self.episode_logs, self.boards, strict=True):
+            log.close()
+            board.close()
+
+    def results(self, training_seconds: float) -> list[dict[str, Any]]:
+        """The final evaluation (and validation), each run's result policy saved, and each
+        run's result (``training_seconds``: the training's wall time, over every attempt)."""
+        run, config, evaluation = self.run, self.config, self.config.evaluation
+        trainer = run.trainer
+        episodes, finals = self._evaluate_all(trainer.num_timesteps)
+        _validate(run, self.contexts, config, trainer.num_timesteps)
+        results = []
+        for k, context in enumerate(self.contexts):
+            write_rows(context.dir / "eval.csv", run.eval_rows[k])
+            agent, extra = _chosen(run, k, context.dir, config, episodes, finals)
+            save_trajectories(
+                context.dir / "trajectories.npz", episodes[k], evaluation.trajectories
+            )
+            agent.save(context.dir / "policy.pt")
+            rewards = [row["reward"] for row in run.rollout_rows[k]]
+            results.append(
+                _result(
+                    run.eval_rows[k],
+                    finals[k],
+                    evaluation,
+                    {
+                        "train_steps_per_s": trainer.num_timesteps / training_seconds,
+                        "reward_per_step": float(np.mean(rewards)),
+                        **extra,
+                    },
+                )
+            )
+        return results
 
 
 def _validate(
