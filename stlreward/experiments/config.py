@@ -33,6 +33,7 @@ __all__ = [
     "ConfigError",
     "EvaluationSchedule",
     "Retired",
+    "RunAxes",
     "embedded",
     "from_mapping",
     "load_config",
@@ -71,6 +72,32 @@ class Retired(NamedTuple):
     """the value at which the setting did nothing"""
     did: str
     """what its other values did, for the refusal ("was removed (it ...)")"""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunAxes:
+    """The settings that choose a case study's runs, and their length: a study's config
+    subclasses this and gives its own default ``arms`` and ``steps``.
+
+    Example:
+        >>> @dataclass(frozen=True)
+        ... class MyConfig(RunAxes):
+        ...     arms: tuple[str, ...] = ("uniform", "biased")
+        ...     steps: int = 300
+        >>> from_mapping(MyConfig, {"seeds": 3})
+        MyConfig(arms=('uniform', 'biased'), seeds=3, first_seed=0, steps=300, workers=2)
+    """
+
+    arms: tuple[str, ...]
+    """the reward arms to run, by name"""
+    seeds: int = 10
+    """runs per arm"""
+    first_seed: int = 0
+    """seeds are first_seed … first_seed + seeds − 1 (other seeds rerun a study elsewhere)"""
+    steps: int
+    """env steps per run (also the learning figures' x range)"""
+    workers: int = 2
+    """parallel runs (processes with one torch thread each)"""
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from typing import Literal
 
 from stlreward.experiments import arms
 from stlreward.experiments.arms import Shaping
-from stlreward.experiments.config import ConfigError, EvaluationSchedule, embedded
+from stlreward.experiments.config import ConfigError, EvaluationSchedule, RunAxes, embedded
 from stlreward.learners.dqn import DQNSettings
 
 ENV_ID = "CartPole-v1"
@@ -81,16 +81,11 @@ class EvaluationConfig(EvaluationSchedule):
 
 
 @dataclass(frozen=True)
-class CartPoleConfig:
+class CartPoleConfig(RunAxes):
     """The whole experiment: arms × seeds, each a run of ``steps`` env steps."""
 
     arms: tuple[str, ...] = ARMS
-    seeds: int = 10
-    first_seed: int = 0
-    """seeds are first_seed … first_seed + seeds − 1 (other seeds rerun a study elsewhere)"""
     steps: int = 50_000
-    workers: int = 2
-    """parallel runs (processes with one torch thread each)"""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     shaping: Shaping = field(default_factory=paper_shaping)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)

@@ -18,6 +18,7 @@ from stlreward.experiments.config import (
     ConfigError,
     EvaluationSchedule,
     Retired,
+    RunAxes,
     embedded,
     from_mapping,
 )
@@ -250,18 +251,13 @@ class EvaluationConfig(EvaluationSchedule):
 
 
 @dataclass(frozen=True)
-class QuadrotorConfig:
+class QuadrotorConfig(RunAxes):
     """The whole experiment: arms × seeds, each a run of ``steps`` env steps (all workers)."""
 
     arms: tuple[str, ...] = ("vanilla", "bhnr")
     """the paper's two arms; add "tltl", "past_window" for the baselines"""
-    seeds: int = 10
-    first_seed: int = 0
-    """seeds are first_seed … first_seed + seeds − 1 (other seeds rerun a study elsewhere)"""
     steps: int = 1_000_000
     """env steps per run, summed over the n_envs workers (rounded up to whole rollouts)"""
-    workers: int = 2
-    """parallel runs (processes with one torch thread each)"""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     shaping: Shaping = field(default_factory=paper_shaping)
     env: EnvConfig = field(default_factory=EnvConfig)
