@@ -30,22 +30,23 @@ trained policy (``policy.pt``, :meth:`stlreward.learners.ppo.PPOAgent.load`; SB3
 ``model.zip`` on the SB3 path), and returns the final evaluation's metrics on fixed held-out
 goals.
 
-The modules: :mod:`.task` (the spec and the observation's layout), :mod:`.config` (the
-settings and the learning design), :mod:`.training`, :mod:`.evaluation` (rollouts, metrics, the
-reference controller) and :mod:`.report`; :data:`CASE_STUDY` puts them together.
+The modules: :mod:`.task` (the spec and the observation's layout), :mod:`.env` (the env and
+its options, the ``[env]`` section), :mod:`.config` (the settings and the learning design),
+:mod:`.training`, :mod:`.evaluation` (rollouts, metrics, the reference controller) and
+:mod:`.report`; :data:`CASE_STUDY` puts them together.
 """
 
 from stlreward.experiments import arms
 from stlreward.experiments.registry import CaseStudy
 from stlreward.studies.quadrotor.config import (
     LEARNING_DESIGN,
-    EnvConfig,
     EvaluationConfig,
     LearnerConfig,
     QuadrotorConfig,
     learning_design,
     paper_shaping,
 )
+from stlreward.studies.quadrotor.env import EnvConfig
 from stlreward.studies.quadrotor.evaluation import (
     episode_metrics,
     evaluate,

@@ -1,17 +1,13 @@
-"""The quadrotor study's settings (:class:`QuadrotorConfig` and its sections), with the checks
-across sections, and the learning design (:data:`LEARNING_DESIGN`)."""
+"""The quadrotor study's settings (:class:`QuadrotorConfig` and its sections; the ``[env]``
+section is the env's options, :class:`~stlreward.studies.quadrotor.env.EnvConfig`), with the
+checks across sections, and the learning design (:data:`LEARNING_DESIGN`)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar, Literal
 
-from gymnasium.vector import AutoresetMode
-
-from stlreward.envs.quadrotor_v0 import DT, QuadrotorVectorEnv, worst_step_reward
-from stlreward.envs.wrappers import vector as wrappers
-from stlreward.errors import EnvError
+from stlreward.envs.quadrotor_v0 import DT
 from stlreward.experiments import arms
 from stlreward.experiments.arms import Shaping
 from stlreward.experiments.config import (
@@ -23,7 +19,8 @@ from stlreward.experiments.config import (
     from_mapping,
 )
 from stlreward.learners.batched import LearnerError
-from stlreward.learners.ppo import BatchEnv, PPOSettings
+from stlreward.learners.ppo import PPOSettings
+from stlreward.studies.quadrotor.env import EnvConfig
 from stlreward.studies.quadrotor.task import POLICY_HIDES, SIGNALS, SPEC
 
 PPO_KEYS = (
@@ -134,87 +131,6 @@ def paper_shaping() -> Shaping:
         past_window=100,
         terminal_reward=-1210.0,
     )
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """The environment, the same for every arm."""
-
-    terminate_on_collision: bool = False
-    """end an episode on ground contact; off, so crashing is never a way out of bad rewards"""
-    action_scale: float | None = None
-    """None: actions span the rotor speed range (Table II's literal reading); s: rotor speed
-    ω_hover (1 + s a), a band around hover"""
-    max_distance: float | None = None
-    """end an episode farther than this from the goal [m] (None: never)"""
-    max_speed: float | None = None
-    """end an episode faster than this [m/s] (None: never)"""
-    extended_observation: bool = False
-    """append the goal relative to the position and the rotor speeds to the 16 values"""
-    near_goal_error: float | None = None
-    """a radius r [m]: append (goal − position) / r, each axis clipped to [-1, 1]: the last r
-    of the approach over the whole input range of the policy (None: not)"""
-    error_integral: float | None = None
-    """a radius r [m]: append ∫ (goal − position) dt over the steps within r of the goal,
-    each axis clipped to ± r · 1 s (None: not); ``learner.normalize_observations`` divides
-    them by that clip (:meth:`QuadrotorConfig.fixed_scales`)"""
-    heading_frame: bool = False
-    """the appended goal-relative values (goal − position, the near-goal error, the error
-    integral) in the heading frame (the world frame turned about z by the yaw), and the
-    velocity in that frame appended after the rotor speeds; the paper's 16 stay as they are"""
-
-    RETIRED: ClassVar[dict[str, Retired]] = {
-        "curriculum_steps": Retired(0, "ran a goal curriculum over that many training steps"),
-        "curriculum_start": Retired(0.1, "set the goal curriculum's first fraction"),
-        "near_goal_share": Retired(0.0, "started that share of training episodes by the goal"),
-        "near_goal_scale": Retired(0.05, "set how near the goal those episodes started"),
-    }
-    """Deleted settings (a goal curriculum, near-goal training episodes) at the values that
-    switched them off, as the published resolved configs hold them."""
-
-    def __post_init__(self) -> None:
-        if self.heading_frame and not self.extended_observation:
-            raise ConfigError("env.heading_frame needs env.extended_observation = true")
-        try:  # the wrappers' own checks (a scale in (0, 1], positive bounds and radii)
-            self.observation_layout()
-        except EnvError as error:
-            raise ConfigError(f"env: {error}") from None
-
-    def wrap(self, envs: QuadrotorVectorEnv, gamma: float) -> BatchEnv:
-        """``envs`` under the wrappers this section asks for, in the order that gives the
-        published runs' observation layout. With both bounds set, a terminating step pays the
-        worst reward (6) inside them discounted over all later steps, so that for the vanilla
-        arm no episode end is ever better than staying.
-
-        Raises:
-            EnvError: for a setting a wrapper refuses.
-        """
-        frame = "heading" if self.heading_frame else "world"
-        wrapped: Any = envs
-        if self.action_scale is not None:
-            wrapped = wrappers.HoverCentredAction(envs, self.action_scale)
-        if self.max_distance is not None or self.max_speed is not None:
-            wrapped = wrappers.TerminateOutsideRegion(wrapped, self.max_distance, self.max_speed)
-        if self.max_distance is not None and self.max_speed is not None:
-            worst = worst_step_reward(self.max_distance, self.max_speed) / (1.0 - gamma)
-            wrapped = wrappers.TerminalReward(wrapped, worst)
-        if self.extended_observation:
-            wrapped = wrappers.GoalRelativeObservation(wrapped, frame)
-            wrapped = wrappers.RotorSpeedObservation(wrapped)
-        if self.heading_frame:
-            wrapped = wrappers.HeadingVelocityObservation(wrapped)
-        if self.near_goal_error is not None:
-            wrapped = wrappers.NearGoalErrorObservation(wrapped, self.near_goal_error, frame)
-        if self.error_integral is not None:
-            wrapped = wrappers.ErrorIntegralObservation(wrapped, self.error_integral, frame)
-        result: BatchEnv = wrapped
-        return result
-
-    def observation_layout(self) -> Mapping[str, slice]:
-        """The slices of the wrapped env's observation, by name."""
-        one = QuadrotorVectorEnv(1, autoreset_mode=AutoresetMode.SAME_STEP)
-        layout: Mapping[str, slice] = self.wrap(one, 0.5).observation_layout  # type: ignore[attr-defined]
-        return layout
 
 
 @dataclass(frozen=True)

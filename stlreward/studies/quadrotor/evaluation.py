@@ -8,11 +8,9 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 import stlreward.envs  # noqa: F401  (registers stlreward/Quadrotor-v0)
-from stlreward.envs import QuadrotorVectorEnv
 from stlreward.envs.controllers import GeometricController
 from stlreward.envs.quadrotor_v0 import DEFAULT_MAX_EPISODE_STEPS, DT, OBSERVATION_LAYOUT
 from stlreward.experiments.logs import summary
@@ -20,11 +18,11 @@ from stlreward.experiments.records import write_json_atomic
 from stlreward.learners.ppo import BatchEnv
 from stlreward.semantics import robustness
 from stlreward.studies.quadrotor.config import (
-    EnvConfig,
     EvaluationConfig,
     QuadrotorConfig,
     paper_ppo,
 )
+from stlreward.studies.quadrotor.env import EnvConfig
 from stlreward.studies.quadrotor.task import (
     CONJUNCTS,
     GOAL_RADIUS,
@@ -44,15 +42,9 @@ POSITION, GOAL, BODY_RATE, COLLISION = (
 
 
 def vector_env(num_envs: int, env: EnvConfig, gamma: float) -> BatchEnv:
-    """The batched env of ``num_envs`` workers with the experiment's task, 5-s episodes: the
-    paper's env under the wrappers of the ``[env]`` section (:meth:`EnvConfig.wrap`)."""
-    quadrotors = QuadrotorVectorEnv(
-        num_envs,
-        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
-        terminate_on_collision=env.terminate_on_collision,
-        autoreset_mode=AutoresetMode.SAME_STEP,
-    )
-    return env.wrap(quadrotors, gamma)
+    """The batched env of ``num_envs`` workers with the ``[env]`` section's options
+    (:meth:`EnvConfig.make`)."""
+    return env.make(num_envs, gamma)
 
 
 # ----------------------------------------------------------------------------------------------
