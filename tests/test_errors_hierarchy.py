@@ -8,7 +8,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "stlreward"
 BARE = re.compile(r"raise (ValueError|TypeError|RuntimeError|KeyError|FileNotFoundError)\b")
 # Raised and caught on the next lines, never reaching a caller.
-CAUGHT_AT_ONCE = {("envs/quadrotor_v0.py", "raise TypeError")}
+CAUGHT_AT_ONCE = {("envs/_checks.py", "raise TypeError")}
 
 
 def test_no_module_raises_a_bare_builtin_error():
