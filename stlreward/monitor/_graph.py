@@ -10,6 +10,9 @@ is the formula's horizon in steps (:func:`stlreward.logic.traversal.horizon`).
 Values of steps that do not exist yet are computed but never read: a future window only yields
 a value once every step of it exists, and a past window lifts the samples of steps before the
 trace's start (or before an env's reset) to its identity.
+
+The builder is a :class:`~stlreward.logic.traversal.FormulaVisitor`: one method per kind of
+node makes its streaming node (:mod:`stlreward.monitor._nodes`), after those of its operands.
 """
 
 from __future__ import annotations
@@ -63,7 +66,8 @@ __all__ = ["Graph", "build"]
 #: A sub-formula's node: its register and its delay.
 Entry = tuple[int, int]
 Binary = Callable[[Any, Any], Any]
-Interval = tuple[int, int | None]
+#: An interval in steps: ``(lo, hi)``, ``hi`` None where unbounded.
+Steps = tuple[int, int | None]
 
 
 class Graph:
@@ -161,7 +165,7 @@ class _Builder:
             register = self.add(_Readout(algebra.readout, register, delay))
         return Graph(self.nodes, register, delay, self.signals, self.vectors)
 
-    def steps(self, node: Always | Eventually | Historically | Once | Until | Since) -> Interval:
+    def steps(self, node: Always | Eventually | Historically | Once | Until | Since) -> Steps:
         return node.interval.steps(self.dt)
 
     # -- one node per sub-formula, its operands' entries already made ---------------------------

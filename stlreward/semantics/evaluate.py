@@ -220,7 +220,12 @@ def _steps_of(interval: Interval, dt: float, node: Formula) -> tuple[int, int | 
 
 
 class _Compiler:
-    """Walks the AST once, assigning each distinct node a register and a step."""
+    """Walks the AST once, assigning each distinct node a register and a step.
+
+    The step of each kind of node is made by its ``visit_*`` method (a
+    :class:`~stlreward.logic.traversal.FormulaVisitor` and
+    :class:`~stlreward.logic.traversal.ExprVisitor`), once its operands have registers.
+    """
 
     def __init__(self, formula: Formula, algebra: Algebra, dt: float) -> None:
         self.formula = formula
