@@ -27,7 +27,10 @@ def rtamt_robustness(spec_text: str, trace: dict[str, np.ndarray]) -> np.ndarray
     spec = rtamt.StlDiscreteTimeOfflineSpecification()
     for name in trace:
         spec.declare_var(name, "float")
-    spec.spec = spec_text
+    # rtamt 0.4.10's parser refuses a top-level comparison with a difference on one side
+    # ("a < b - 1": "Attempting full context ERROR", an ANTLR ambiguity it treats as fatal);
+    # the same formula in parentheses parses, and parentheses change no formula.
+    spec.spec = f"({spec_text})"
     spec.parse()
     length = len(next(iter(trace.values())))
     dataset = {"time": list(range(length))}
@@ -67,6 +70,7 @@ def assert_same(ours: np.ndarray, theirs: np.ndarray) -> None:
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # rtamt 0.4.10 fails on one-sample traces (UnboundLocalError in evaluate), so T >= 2 here.
 @given(phi=formulas(), trace=traces(min_length=2))
+@example(phi=sr.parse("a < a - 0"), trace={"a": np.array([0.0, 1.0])})  # rtamt's parser, above
 def test_classical_equals_rtamt(phi: sr.Formula, trace: dict[str, np.ndarray]) -> None:
     assert_same(sr.robustness(phi, trace), rtamt_robustness(str(phi), trace))
 
