@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from stlreward.errors import STLError
-from stlreward.experiments.config import ConfigError, to_mapping
+from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
 from stlreward.experiments.records import RunSpec
 from stlreward.logic import parse
 from stlreward.logic.traversal import signals as signal_names
@@ -235,6 +235,17 @@ def run_params(config: Any) -> dict[str, Any]:
     for key in RUN_AXES:
         params.pop(key, None)
     return params
+
+
+def canonical_params(config_class: type, params: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's params resolved through its config class: every setting present, at its
+    default where the params leave it out (those of a run made before the setting existed),
+    and a retired setting at its inert value gone, as :func:`run_params` gives them now.
+
+    Raises:
+        ConfigError: a setting the config class does not have (removed or renamed since).
+    """
+    return run_params(from_mapping(config_class, params))
 
 
 def run_specs(experiment: str, config: Any) -> list[RunSpec]:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Generic, Protocol, TypeVar
 
 from stlreward.experiments import arms
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.config import ConfigError, to_mapping
 from stlreward.experiments.records import BatchFunction, RunFunction, RunSpec, write_json_atomic
 from stlreward.experiments.report import EPISODE_LENGTH, Metric, TrainingCurve
 from stlreward.experiments.runner import run_all
@@ -136,7 +136,7 @@ class CaseStudy(Generic[C]):
         Raises:
             ConfigError: a setting the config class does not have (removed or renamed since).
         """
-        return arms.run_params(from_mapping(self.config_class, params))
+        return arms.canonical_params(self.config_class, params)
 
     def run_experiment(
         self, config: C, out: str | Path, command: str = "", quiet: bool = False

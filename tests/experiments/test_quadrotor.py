@@ -630,11 +630,14 @@ def test_selection_keeps_the_validation_best_policy_and_reports_the_last(tmp_pat
     assert chose_earlier  # the case this test is for: a policy before the last one
 
 
+@pytest.mark.parametrize("saved_before_a_setting_was_retired", [False, True])
 def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_results(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, saved_before_a_setting_was_retired: bool
 ) -> None:
     """Killed in its third update and started again, a batch resumes from the checkpoint of
-    its second rollout: its logs and results are those of a batch that never stopped."""
+    its second rollout: its logs and results are those of a batch that never stopped. So does
+    a checkpoint whose runs still name a setting since retired, at the value that did nothing
+    (``learner.use_sde = false``), as a finished run's record would."""
     design = json.loads(json.dumps(quadrotor.LEARNING_DESIGN))
     design["env"]["max_speed"] = 0.3  # episodes end within the run
     design["learner"].update(n_envs=4, n_steps=64, batch_size=128, n_epochs=1)
@@ -675,6 +678,8 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
     assert (run / "failed.json").exists()
     assert not (run / "result.json").exists()
     assert (resumed / "bhnr__seed0" / "checkpoint.pkl").exists()
+    if saved_before_a_setting_was_retired:
+        _name_a_retired_setting_in_the_checkpoint(resumed, seeds=(0, 1))
     calls.clear()
     monkeypatch.setattr(PPOTrainer, "survived", True, raising=False)
     quadrotor.CASE_STUDY.run_experiment(config, resumed, quiet=True)
@@ -692,3 +697,21 @@ def test_an_interrupted_batch_continues_from_its_checkpoint_with_the_same_result
         with np.load(a / "trajectories.npz") as x, np.load(b / "trajectories.npz") as y:
             assert all(np.array_equal(x[key], y[key], equal_nan=True) for key in x.files)
         assert not list(b.glob("checkpoint.*"))  # removed once the batch finished
+
+
+def _name_a_retired_setting_in_the_checkpoint(root: Path, seeds: tuple[int, ...]) -> None:
+    """Rewrite a batch's checkpoint as a version that still had ``learner.use_sde`` saved it."""
+    import pickle
+
+    def older(member: dict) -> dict:
+        params = json.loads(json.dumps(member["params"]))
+        params["learner"]["use_sde"] = False
+        return {**member, "params": params}
+
+    for seed in seeds:
+        mark = root / f"bhnr__seed{seed}" / "checkpoint.json"
+        mark.write_text(json.dumps(older(json.loads(mark.read_text()))))
+    path = root / f"bhnr__seed{seeds[0]}" / "checkpoint.pkl"
+    saved = pickle.loads(path.read_bytes())
+    saved["members"] = [older(member) for member in saved["members"]]
+    path.write_bytes(pickle.dumps(saved, protocol=5))

@@ -3,6 +3,7 @@ process, checkpointed, with model selection on validation episodes) and the SB3 
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -163,7 +164,10 @@ def train_vectorized(
     interruption, it continues from there with the same numbers as if it had not stopped.
     """
     config = _config(specs[0])
-    checkpoint = BatchCheckpoint(contexts, CHECKPOINT_EVERY_S)
+    # resolved as the runner resolves them, so that a checkpoint saved before a setting was
+    # retired (at the value that did nothing) still continues
+    canonical = functools.partial(arms.canonical_params, QuadrotorConfig)
+    checkpoint = BatchCheckpoint(contexts, CHECKPOINT_EVERY_S, canonical=canonical)
     saved: _Training | None = checkpoint.load()
     run = saved if saved is not None else _start_training(specs, config)
     batch = _PPOBatch(run, contexts, config, resumed=saved is not None)
