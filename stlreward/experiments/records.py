@@ -108,7 +108,10 @@ BatchFunction = Callable[[Sequence[RunSpec], Sequence[RunContext]], Sequence[Map
 """Trains several runs at once: their specs and contexts to their results, in order."""
 Record = dict[str, Any]
 """A run's record: ``spec`` and ``result`` (with ``elapsed_s``, ``finished_at``) if it finished,
-``spec``, ``error`` and ``traceback`` if it failed."""
+``spec``, ``error`` and ``traceback`` if it failed. ``elapsed_s`` is the wall time of the attempt
+that finished the batch, shared by its runs; a run resumed from a checkpoint spent more in
+earlier attempts (a study's own timing, such as the quadrotor's ``train_steps_per_s``, sums
+them)."""
 
 
 def write_text_atomic(path: Path, text: str, durable: bool = True) -> None:
