@@ -17,9 +17,11 @@ from stlreward.experiments.records import ExperimentError, RunContext, RunSpec, 
 
 __all__ = [
     "BatchCheckpoint",
+    "Canonical",
     "CHECKPOINT_FILE",
     "CHECKPOINT_MARK",
     "holds_checkpoint",
+    "resolved_params",
 ]
 
 CHECKPOINT_FILE = "checkpoint.pkl"
@@ -28,6 +30,12 @@ CHECKPOINT_MARK = "checkpoint.json"
 Canonical = Callable[[Mapping[str, Any]], Mapping[str, Any]]
 """A run's params to their resolved form (a case study's
 :meth:`~stlreward.experiments.registry.CaseStudy.canonical_params`)."""
+
+
+def resolved_params(canonical: Canonical, params: Mapping[str, Any]) -> Any:
+    """``canonical(params)`` as JSON values (tuples as lists), as a spec reads back from disk,
+    so that it compares equal to a saved one."""
+    return json.loads(json.dumps(canonical(params)))
 
 
 def _same_run(saved: Any, spec: Mapping[str, Any], canonical: Canonical | None) -> bool:
@@ -42,10 +50,10 @@ def _same_run(saved: Any, spec: Mapping[str, Any], canonical: Canonical | None) 
     if canonical is None or not isinstance(saved, Mapping) or "params" not in saved:
         return False
     try:
-        there = json.loads(json.dumps(canonical(saved["params"])))
+        there = resolved_params(canonical, saved["params"])
     except STLError:  # a setting removed at a value that did something, or a bad value
         return False
-    now = json.loads(json.dumps(canonical(spec["params"])))
+    now = resolved_params(canonical, spec["params"])
     return {**saved, "params": there} == {**spec, "params": now}
 
 

@@ -36,12 +36,12 @@ from __future__ import annotations
 import json
 import shutil
 import sys
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
 from stlreward.experiments.backends import Backend, LocalBackend
-from stlreward.experiments.checkpoint import holds_checkpoint
+from stlreward.experiments.checkpoint import Canonical, holds_checkpoint, resolved_params
 from stlreward.experiments.records import (
     FAILED_FILE,
     RESULT_FILE,
@@ -64,7 +64,7 @@ _UNSET = object()
 
 def _resolved(canonical: Canonical, params: Mapping[str, Any], run_dir: Path) -> Any:
     try:
-        return json.loads(json.dumps(canonical(params)))
+        return resolved_params(canonical, params)
     except Exception as error:  # noqa: BLE001  (a setting removed or renamed since)
         raise ExperimentError(
             f"{run_dir} holds a finished run whose settings this version cannot read ({error}); "
@@ -90,11 +90,6 @@ def _difference(there: Any, now: Any, path: str = "") -> tuple[str, str, str] | 
     return path.removesuffix(".").removeprefix("params."), shown(there), shown(now)
 
 
-Canonical = Callable[[Mapping[str, Any]], Mapping[str, Any]]
-"""A run's params to their resolved form, defaults filled in (a case study's
-:meth:`~stlreward.experiments.registry.CaseStudy.canonical_params`)."""
-
-
 def _prepare(
     specs: Sequence[RunSpec], out: Path, canonical: Canonical | None = None
 ) -> tuple[list[dict[str, Any]], list[RunSpec], int]:
@@ -117,7 +112,7 @@ def _prepare(
             old, new = record["spec"], spec.to_json()
             if canonical is not None:  # a setting added since, at its default, is no change
                 old = {**old, "params": _resolved(canonical, old["params"], run_dir)}
-                new = {**new, "params": json.loads(json.dumps(canonical(new["params"])))}
+                new = {**new, "params": resolved_params(canonical, new["params"])}
             difference = _difference(old, new)
             if difference is not None:
                 key, there, now = difference
