@@ -6,6 +6,7 @@ import argparse
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 
 import torch
 
@@ -14,16 +15,21 @@ from research._study import QuadrotorConfig
 from stlreward.experiments.config import load_config
 
 
+def _summary(module: ModuleType) -> str:
+    """The first line of a module's docstring as argparse help (which %-formats help)."""
+    return (module.__doc__ or "").splitlines()[0].replace("%", "%%")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Parse ``argv`` and print the analysis it names."""
     parser = argparse.ArgumentParser(prog="python -m research", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    step = commands.add_parser("by-step", help=by_step.__doc__.splitlines()[0])
+    step = commands.add_parser("by-step", help=_summary(by_step))
     step.add_argument("folder", help="FOLDER, or FOLDER:ARM for one arm")
     step.add_argument("--every", type=int, default=500_000, help="show every n-th env step")
     step.add_argument("--against", help="compare with this FOLDER's (or FOLDER:ARM's) runs")
     step.add_argument("--common-seeds", action="store_true", help="only the seeds both ran")
-    chosen = commands.add_parser("selection", help=selection.__doc__.splitlines()[0])
+    chosen = commands.add_parser("selection", help=_summary(selection))
     chosen.add_argument("root", type=Path)
     offsets = commands.add_parser("offsets", help="where saved policies come to rest")
     offsets.add_argument("root", type=Path)
@@ -40,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     commands.add_parser("filtering", help="how often BHNR under filtering is non-zero (JSON)")
     binding = commands.add_parser("slices", help="which conjunct of spec (7) decides BHNR")
     binding.add_argument("root", type=Path)
-    compare = commands.add_parser("compare", help=comparison.__doc__.splitlines()[0])
+    compare = commands.add_parser("compare", help=_summary(comparison))
     compare.add_argument("arms", nargs="+", help="LABEL=FOLDER:ARM, the reference first")
     compare.add_argument(
         "--steps", default="1,2,3,4,6,8", help="by-step table: env steps in millions"
