@@ -19,11 +19,11 @@ decides every minimum.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
 from stlreward.errors import STLError
-from stlreward.experiments.config import ConfigError, from_mapping, to_mapping
+from stlreward.experiments.config import ConfigError, RunAxes, from_mapping, to_mapping
 from stlreward.experiments.records import RunSpec
 from stlreward.logic import parse
 from stlreward.logic.traversal import signals as signal_names
@@ -56,8 +56,9 @@ ARMS = ("vanilla", "bhnr", "tltl", "past_window")
 """The arms a config runs by default."""
 KNOWN_ARMS = (*ARMS, "bhnr_normalized", "bhnr_scaled")
 """Every arm a config may name."""
-RUN_AXES = ("arms", "seeds", "first_seed", "workers")
-"""Config fields that choose runs rather than set one: left out of each run's params."""
+RUN_AXES = tuple(axis.name for axis in fields(RunAxes) if axis.name != "steps")
+"""Config fields that choose runs rather than set one (:class:`RunAxes` but its ``steps``, which
+sets each run's length): left out of each run's params."""
 
 
 @dataclass(frozen=True)
