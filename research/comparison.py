@@ -240,30 +240,60 @@ def binding_lines(arms: Sequence[Arm]) -> list[str]:
     return lines
 
 
+def _hold_curve(arm: Arm) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """Env steps (M), hold's mean and CI in % at each (``[n, 3]``), and the most seeds seen."""
+    evals = evaluations(arm)
+    steps = sorted({step for rows in evals.values() for step in rows})
+    rows = [(s, at_step(evals, s, "hold")) for s in steps]
+    rows = [(s, v) for s, v in rows if len(v) >= 2]
+    if not rows:
+        return None
+    x = np.array([s for s, _ in rows]) / 1e6
+    cis = np.array([mean_ci(v) for _, v in rows]) * 100
+    return x, cis, max(len(v) for _, v in rows)
+
+
 def figure(arms: Sequence[Arm], path: Path) -> Path:
-    """Hold against env steps, mean over seeds with a 95 % CI band, one line per arm."""
+    """Hold against env steps, mean over seeds with a 95 % CI band: one panel per arm, each
+    beside the reference (the first arm, grey), so that many arms stay readable."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axis = plt.subplots(figsize=(7, 4))
-    for arm in arms:
-        evals = evaluations(arm)
-        steps = sorted({step for rows in evals.values() for step in rows})
-        rows = [(s, at_step(evals, s, "hold")) for s in steps]
-        rows = [(s, v) for s, v in rows if len(v) >= 2]
-        if not rows:
-            continue
-        x = np.array([s for s, _ in rows]) / 1e6
-        cis = np.array([mean_ci(v) for _, v in rows]) * 100
-        axis.plot(x, cis[:, 0], label=f"{arm.label} ({max(len(v) for _, v in rows)} seeds)")
-        axis.fill_between(x, cis[:, 1], cis[:, 2], alpha=0.2)
-    axis.set_xlabel("env steps (M)")
-    axis.set_ylabel("held-out goals held, %")
-    axis.set_ylim(-2, 102)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
+    reference, others = arms[0], list(arms[1:]) or [arms[0]]
+    columns = min(len(others), 4)
+    rows = math.ceil(len(others) / columns)
+    fig, axes = plt.subplots(
+        rows,
+        columns,
+        figsize=(3.2 * columns, 2.6 * rows),
+        sharex=True,
+        sharey=True,
+        squeeze=False,
+    )
+    base = _hold_curve(reference)
+    for axis, arm in zip(axes.flat, others, strict=False):
+        if base is not None and arm is not reference:
+            x, cis, seeds = base
+            axis.plot(x, cis[:, 0], color="0.4", label=f"{reference.label} ({seeds})")
+            axis.fill_between(x, cis[:, 1], cis[:, 2], color="0.4", alpha=0.2)
+        curve = _hold_curve(arm)
+        if curve is not None:
+            x, cis, seeds = curve
+            axis.plot(x, cis[:, 0], color="C0", label=f"{arm.label} ({seeds})")
+            axis.fill_between(x, cis[:, 1], cis[:, 2], color="C0", alpha=0.25)
+        axis.set_title(arm.label, fontsize=9)
+        axis.set_ylim(-2, 102)
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="upper left")
+    for axis in axes.flat[len(others) :]:
+        axis.set_visible(False)
+    for axis in axes[-1]:
+        axis.set_xlabel("env steps (M)")
+    for axis in axes[:, 0]:
+        axis.set_ylabel("held-out goals held, %")
+    fig.suptitle("hold: mean and 95 % CI over seeds (how many in brackets)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
